@@ -1,0 +1,44 @@
+"""The pick-and-place environment of the paper (robosuite PickPlace, Panda, joint torques)."""
+
+from __future__ import annotations
+
+import inspect
+from typing import Any, Optional
+
+from envs.layout import ACT_DIM, OBS_DIM, OBS_LAYOUT
+from envs.objects import GRASP, OBJECTS, RELEASE_HEIGHT
+from envs.pick_place_env import TASKS, PickPlaceEnv
+from envs.scene import CONTROL_FREQ, HORIZON, TORQUE_SCALE
+
+__all__ = [
+    "ACT_DIM", "CONTROL_FREQ", "GRASP", "HORIZON", "OBJECTS", "OBS_DIM", "OBS_LAYOUT",
+    "PickPlaceEnv", "RELEASE_HEIGHT", "TASKS", "TORQUE_SCALE", "make",
+]
+
+_OVERRIDES = tuple(
+    name
+    for name, p in inspect.signature(PickPlaceEnv.__init__).parameters.items()
+    if p.kind is p.KEYWORD_ONLY and name not in ("seed", "object")
+)
+
+
+def make(task: str, *, seed: Optional[int] = None, object: Optional[str] = None, **overrides: Any) -> PickPlaceEnv:
+    """Build the `task` environment ("pick_place", "reach" or "place").
+
+    Args:
+        task: which task; see `PickPlaceEnv`.
+        seed: seeds robosuite's generator (object choice, pose, robot noise).
+        object: fix the object ("milk", "bread", "cereal", "can"); None draws one per episode.
+        **overrides: any of `PickPlaceEnv`'s keyword options (horizon, torque_scale, start_state, ...).
+
+    Raises:
+        ValueError: an unknown task, object or override, naming the valid choices.
+    """
+    if task not in TASKS:
+        raise ValueError(f"unknown task {task!r}; choose one of {', '.join(TASKS)}")
+    if object is not None and object not in OBJECTS:
+        raise ValueError(f"unknown object {object!r}; choose one of {', '.join(OBJECTS)} (or None for random)")
+    bad = sorted(set(overrides) - set(_OVERRIDES))
+    if bad:
+        raise ValueError(f"unknown override(s) {', '.join(bad)}; valid overrides: {', '.join(_OVERRIDES)}")
+    return PickPlaceEnv(task, seed=seed, object=object, **overrides)

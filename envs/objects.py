@@ -1,0 +1,69 @@
+"""Per-object data: the grasp point that defines P_pick, and the release point that defines P_place."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class GraspSpec:
+    """Where the open gripper's grip site must be to grasp an object.
+
+    Attributes:
+        offset: grasp point relative to the object's body origin, in the object's frame (m).
+            The paper uses the body position itself; that works for the can and the bread. The milk
+            carton's body origin lies 7.5 cm below its top, so the palm would hit the top first: its
+            grasp point is raised to 3.5 cm below the top (measured with a scripted reacher).
+        close_axis_yaw: if set, the fingers must close along the object's axis at this yaw (rad) in
+            the object's frame. The cereal box's collision mesh spans +-7.5 cm about its body origin
+            (robosuite's `top_offset` of 3 cm understates it), so its grasp point is raised like the
+            milk's. The box is 10 cm wide, wider than the 7.8 cm opening; its
+            narrow (3 cm) side is the body's local y axis (its mesh is turned a quarter about z).
+            Objects without it fit either way, and the gripper turns to clear the bin walls.
+    """
+
+    offset: tuple[float, float, float]
+    close_axis_yaw: float | None
+
+
+#: The four objects of robosuite's PickPlace, in robosuite's id order (its `object_to_id`).
+OBJECTS: tuple[str, ...] = ("milk", "bread", "cereal", "can")
+
+#: The grasp table. One row per object; P_pick = body position + R_object @ offset.
+GRASP: dict[str, GraspSpec] = {
+    "milk": GraspSpec(offset=(0.0, 0.0, 0.04), close_axis_yaw=None),
+    "bread": GraspSpec(offset=(0.0, 0.0, 0.0), close_axis_yaw=None),
+    "cereal": GraspSpec(offset=(0.0, 0.0, 0.04), close_axis_yaw=np.pi / 2),
+    "can": GraspSpec(offset=(0.0, 0.0, 0.0), close_axis_yaw=None),
+}
+
+#: Height of P_place above the target bin's base (m). robosuite puts bin2's base at z = 0.8 m. At
+#: 0.15 m the bottom of the tallest held object (milk, 12.5 cm below its grasp point) clears the
+#: bin floor, and a released object drops a few centimetres into its quarter of the bin.
+RELEASE_HEIGHT: float = 0.15
+
+
+def grasp_point(obj: str, body_pos: np.ndarray, body_rot: np.ndarray) -> np.ndarray:
+    """P_pick for `obj` given its body position (3,) in m and rotation matrix (3, 3)."""
+    return body_pos + body_rot @ np.asarray(GRASP[obj].offset)
+
+
+def grasp_yaw(obj: str, object_yaw: float, obj_xy: np.ndarray, bin_xy: np.ndarray, bin_half: np.ndarray) -> float:
+    """World yaw (rad) of the finger-closing axis for a grasp of `obj`.
+
+    Objects with a `close_axis_yaw` fix it. Others fit either way, so the closing axis, which is
+    also the long side of the Panda hand, is turned parallel to the nearest bin wall: the hand
+    then clears the wall when the object lies close to it.
+    """
+    spec = GRASP[obj].close_axis_yaw
+    if spec is not None:
+        return float(object_yaw + spec)
+    margin = bin_half - np.abs(np.asarray(obj_xy) - np.asarray(bin_xy))  # distance to x walls, y walls
+    return 0.0 if margin[1] < margin[0] else float(np.pi / 2)
+
+
+def release_point(bin_center: np.ndarray, bin_base_z: float) -> np.ndarray:
+    """P_place (3,) in m: RELEASE_HEIGHT above the centre of the target bin quarter."""
+    return np.array([bin_center[0], bin_center[1], bin_base_z + RELEASE_HEIGHT])

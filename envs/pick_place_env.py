@@ -1,0 +1,241 @@
+"""The gymnasium environment of the paper: robosuite PickPlace, Eq. 9 states, Eq. 10-11 actions, Eq. 12-18 rewards."""
+
+from __future__ import annotations
+
+from typing import Any, Callable, Optional
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+from envs import objects as objs
+from envs.predicates import place_done, reach_done
+from envs.layout import ACT_DIM, OBS_DIM, OBS_LAYOUT, P_EE, P_PICK
+from envs.rewards import PLACE_WEIGHTS, REACH_WEIGHTS, energy_forces, reward_terms
+from envs.scene import HORIZON, TORQUE_SCALE, make_pick_place, reseed
+from envs.scripted import ArmRefs
+
+TASKS: tuple[str, ...] = ("pick_place", "reach", "place")
+#: Horizon of the full task: reach (300) + grasp (30) + place (300) + release (40), rounded up.
+PICK_PLACE_HORIZON: int = 700
+
+#: The object counts as out of the hand once its grasp point is this far from the grip site (m).
+DROP_DISTANCE: float = 0.05
+
+#: A start-state producer for the place task: drives `env` from a fresh reset to the state that
+#: the reach option and the grasp reach (Algorithm 1) and returns whether the object is held.
+StartState = Callable[["PickPlaceEnv"], bool]
+
+
+def _xyzw(wxyz: np.ndarray) -> np.ndarray:
+    return np.array([wxyz[1], wxyz[2], wxyz[3], wxyz[0]])
+
+
+class PickPlaceEnv(gym.Env):
+    """robosuite PickPlace with the Panda under joint-torque control, one object at a time.
+
+    Observation: float32 (52,), laid out by `envs.OBS_LAYOUT` (Eq. 9).
+    Action: float32 (8,) in [-1, 1] (Eq. 10-11): seven arm torques in units of `TORQUE_SCALE` Nm,
+    then the gripper (+ closes, - opens).
+    Reward: sum of `info["reward_terms"]` (Eq. 12-18), measured after the step.
+
+    Tasks: `reach` (goal P_pick, terminates on Eq. 20), `place` (starts where reach and grasp
+    left off, goal P_place, terminates on Eq. 21), `pick_place` (goal P_pick until the object is
+    held, then P_place; terminates when robosuite's success check holds). The horizon is truncation.
+    """
+
+    metadata = {"render_modes": []}
+
+    def __init__(
+        self,
+        task: str,
+        *,
+        seed: Optional[int] = None,
+        object: Optional[str] = None,
+        horizon: Optional[int] = None,
+        torque_scale: float = TORQUE_SCALE,
+        start_state: Optional[StartState] = None,
+        require_held: bool = True,
+        max_start_tries: int = 20,
+    ) -> None:
+        self.task = task
+        self.fixed_object = object
+        #: Episode length in control steps: 300 for reach and place (section 6); pick_place chains
+        #: reach, grasp, place and release, so it gets PICK_PLACE_HORIZON.
+        self.horizon = horizon if horizon is not None else (PICK_PLACE_HORIZON if task == "pick_place" else HORIZON)
+        self.torque_scale = torque_scale
+        self.require_held = require_held
+        self.max_start_tries = max_start_tries
+        self._start_state = start_state
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(OBS_DIM,), dtype=np.float32)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(ACT_DIM,), dtype=np.float32)
+        #: The robosuite environment underneath; its `.sim` has the MuJoCo state.
+        self.robosuite = make_pick_place(object, seed, torque_scale)
+        self.model: mujoco.MjModel = self.robosuite.sim.model._model
+        self.data: mujoco.MjData = self.robosuite.sim.data._data
+        self._t = 0
+        self._needs_reset = True
+        self._object_rng = np.random.default_rng(None if seed is None else [seed, 7])
+        self._setup_refs()
+
+    # ------------------------------------------------------------------ references
+    def _setup_refs(self) -> None:
+        rs = self.robosuite
+        robot = rs.robots[0]
+        self.refs = ArmRefs(
+            site_id=int(robot.eef_site_id["right"]),
+            qpos_idx=np.asarray(robot._ref_joint_pos_indexes),
+            dof_idx=np.asarray(robot._ref_joint_vel_indexes),
+        )
+        self._hand_body = self.model.body(robot.robot_model.eef_name["right"]).id
+        self._gripper_qpos_idx = np.asarray(robot._ref_gripper_joint_pos_indexes["right"])
+        self._gripper_qvel_idx = np.asarray(robot._ref_gripper_joint_vel_indexes["right"])
+        self._arm_act_idx = np.asarray(robot._ref_arm_joint_actuator_indexes)
+        self._finger_act_idx = np.asarray(robot._ref_joint_gripper_actuator_indexes["right"])
+        self._bin_base_z = float(rs.bin2_pos[2])
+        #: Centre (x, y) of the left bin and the inner half-extents of a bin (m), from the arena.
+        self.bin1_xy = np.asarray(rs.bin1_pos[:2], dtype=np.float64)
+        self.bin_half = np.asarray(rs.bin_size[:2], dtype=np.float64) / 2
+
+    def _setup_object(self) -> None:
+        rs = self.robosuite
+        self.object_name: str = objs.OBJECTS[rs.object_id]
+        self.target_bin: int = int(rs.object_id)
+        self._obj_body = rs.obj_body_id[rs.objects[rs.object_id].name]
+        self._obj_model = rs.objects[rs.object_id]
+        self.p_place = objs.release_point(rs.target_bin_placements[rs.object_id][:2], self._bin_base_z)
+
+    # ------------------------------------------------------------------ state
+    def p_pick(self) -> np.ndarray:
+        """The grasp point P_pick (3,), m, from the current MuJoCo state."""
+        rot = self.data.xmat[self._obj_body].reshape(3, 3)
+        return objs.grasp_point(self.object_name, self.data.xpos[self._obj_body], rot)
+
+    def object_yaw(self) -> float:
+        """The object's rotation about world z (rad): its local x axis on the horizontal plane."""
+        x = self.data.xmat[self._obj_body].reshape(3, 3)[:, 0]
+        return float(np.arctan2(x[1], x[0]))
+
+    def observe(self) -> np.ndarray:
+        """The Eq. 9 observation (52,), float32, from the current MuJoCo state."""
+        d = self.data
+        obs = np.empty(OBS_DIM, dtype=np.float64)
+        L = OBS_LAYOUT
+        s_ee = np.concatenate([d.site_xpos[self.refs.site_id], _xyzw(d.xquat[self._hand_body])])
+        s_pick = np.concatenate([self.p_pick(), _xyzw(d.xquat[self._obj_body])])
+        q = d.qpos[self.refs.qpos_idx]
+        obs[L["s_ee"]] = s_ee
+        obs[L["s_pick"]] = s_pick
+        obs[L["s_pick_rel"]] = s_ee - s_pick
+        obs[L["p_place"]] = self.p_place
+        obs[L["p_place_rel"]] = s_ee[:3] - self.p_place
+        obs[L["cos_q"]] = np.cos(q)
+        obs[L["sin_q"]] = np.sin(q)
+        obs[L["qdot"]] = d.qvel[self.refs.dof_idx]
+        obs[L["gripper"]] = np.concatenate([d.qpos[self._gripper_qpos_idx], d.qvel[self._gripper_qvel_idx]])
+        return obs.astype(np.float32)
+
+    def object_held(self) -> bool:
+        """robosuite's grasp check: both finger pads touch the object."""
+        rs = self.robosuite
+        return bool(rs._check_grasp(gripper=rs.robots[0].gripper["right"], object_geoms=self._obj_model))
+
+    def object_placed(self) -> bool:
+        """robosuite's success check: the object is inside its target bin and the gripper is away from it."""
+        return bool(self.robosuite._check_success())
+
+    def goal(self, held: bool) -> tuple[np.ndarray, Any]:
+        """Eq. 16-17: the goal position and weights for this task (pick_place switches once held)."""
+        if self.task == "place" or (self.task == "pick_place" and held):
+            return self.p_place, PLACE_WEIGHTS
+        return self.p_pick(), REACH_WEIGHTS
+
+    # ------------------------------------------------------------------ stepping
+    def check_action(self, action: Any) -> np.ndarray:
+        """The action as float64 (8,), or a ValueError saying what is wrong with it."""
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != (ACT_DIM,):
+            raise ValueError(f"action must have shape ({ACT_DIM},) (Eq. 10: 7 joint torques + gripper), got {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"action contains NaN or inf: {a}")
+        return np.clip(a, -1.0, 1.0)
+
+    def advance(self, action: np.ndarray) -> None:
+        """One control step (1/20 s) of the simulation, with no episode bookkeeping."""
+        self.robosuite.step(action)
+
+    def _info(self, obs: np.ndarray, held: bool) -> dict[str, Any]:
+        p_ee, p_pick = obs[P_EE], obs[P_PICK]
+        return {
+            "object": self.object_name,
+            "target_bin": self.target_bin,
+            "object_held": held,
+            "object_placed": self.object_placed(),
+            "reach_eq20": reach_done(p_ee, p_pick),
+            "place_eq21": place_done(p_ee, self.p_place),
+            "object_in_hand": bool(np.linalg.norm(p_ee - p_pick) < DROP_DISTANCE),
+        }
+
+    def step(self, action: Any):
+        if self._needs_reset:
+            raise RuntimeError("call reset() before step(): the episode has ended or never started")
+        a = self.check_action(action)
+        self.advance(a)
+        self._t += 1
+        obs = self.observe()
+        held = self.object_held()
+        info = self._info(obs, held)
+        p_goal, weights = self.goal(held)
+        forces = energy_forces(self.data.actuator_force, self._arm_act_idx, self._finger_act_idx)
+        terms = reward_terms(obs[P_EE], p_goal, forces, weights)
+        info["reward_terms"] = terms
+        info["dist_to_goal"] = float(np.linalg.norm(obs[P_EE] - p_goal))
+        if self.task == "reach":
+            terminated = info["reach_eq20"]
+        elif self.task == "place":
+            terminated = info["place_eq21"]
+        else:
+            terminated = info["object_placed"]
+        truncated = (not terminated) and self._t >= self.horizon
+        self._needs_reset = terminated or truncated
+        self.last_obs, self.last_info = obs, info
+        return obs, float(sum(terms.values())), bool(terminated), bool(truncated), info
+
+    def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
+        super().reset(seed=seed)
+        if seed is not None:
+            reseed(self.robosuite, seed)
+            self._object_rng = np.random.default_rng([seed, 7])
+        tries = self.max_start_tries if (self.task == "place" and self.require_held) else 1
+        for _ in range(tries):
+            if self.fixed_object is None:
+                self.robosuite.object_id = int(self._object_rng.integers(len(objs.OBJECTS)))
+            self.robosuite.reset()
+            self._setup_object()
+            if self.task != "place":
+                break
+            held = self._produce_start_state()
+            if held or not self.require_held:
+                break
+        else:
+            raise RuntimeError(
+                f"place task: the start-state producer failed to grasp the object in {tries} tries; "
+                "check the reach policy (or pass require_held=False to start without the object)"
+            )
+        self._t = 0
+        self._needs_reset = False
+        obs = self.observe()
+        info = self._info(obs, self.object_held())
+        #: The latest observation and info, for option runners that start mid-episode.
+        self.last_obs, self.last_info = obs, info
+        return obs, info
+
+    def _produce_start_state(self) -> bool:
+        if self._start_state is None:
+            from envs.start_states import scripted_reach_grasp
+
+            self._start_state = scripted_reach_grasp
+        return bool(self._start_state(self))
+
+    def close(self) -> None:
+        self.robosuite.close()

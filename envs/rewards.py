@@ -1,0 +1,54 @@
+"""The dedicated reward system of Eq. 12-18, as a dict of named terms."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    """K_x, K_y, K_z of Eq. 17 and the energy coefficient of Eq. 18."""
+
+    k_x: float
+    k_y: float
+    k_z: float
+    k_energy: float = -0.00003
+
+
+#: Eq. 17: reach weighs x, y above z so that the gripper aligns over the object before descending.
+REACH_WEIGHTS = RewardWeights(k_x=-2.0, k_y=-2.0, k_z=-0.5)
+#: Eq. 17: place weighs all axes alike.
+PLACE_WEIGHTS = RewardWeights(k_x=-1.0, k_y=-1.0, k_z=-1.0)
+
+
+def reward_terms(p_ee: np.ndarray, p_goal: np.ndarray, forces: np.ndarray, w: RewardWeights) -> dict[str, float]:
+    """Eq. 12-18 as named terms; their sum is the reward.
+
+    Args:
+        p_ee: end-effector position P_ee (3,), m (Eq. 15).
+        p_goal: goal P_g (3,), m: P_pick in reach, P_place in place (Eq. 16).
+        forces: the 8 actuator forces F_i of Eq. 18 (N or Nm), see `energy_forces`.
+        w: the task's weights (Eq. 17).
+    """
+    d = np.asarray(p_ee, dtype=np.float64) - np.asarray(p_goal, dtype=np.float64)
+    return {
+        "r_x": float(w.k_x * d[0] ** 2),  # Eq. 14
+        "r_y": float(w.k_y * d[1] ** 2),
+        "r_z": float(w.k_z * d[2] ** 2),
+        "r_energy": float(w.k_energy * np.sum(np.abs(forces))),  # Eq. 18
+    }
+
+
+def energy_forces(actuator_force: np.ndarray, arm_idx: np.ndarray, finger_idx: np.ndarray) -> np.ndarray:
+    """The 8 forces F_i of Eq. 18 from MuJoCo's `data.actuator_force`.
+
+    The Panda has 9 actuators: 7 arm motors and two finger position actuators driven by one
+    gripper command. The paper counts 8 (7 joints + 1 gripper), so F_1..F_7 are the arm torques
+    (Nm, gravity compensation included, since that is what the motors deliver) and F_8 is the mean
+    of the two finger forces (N): one value for the one gripper action.
+    """
+    arm = actuator_force[arm_idx]
+    fingers = np.abs(actuator_force[finger_idx]).mean(keepdims=True)
+    return np.concatenate([arm, fingers])

@@ -1,0 +1,129 @@
+"""Scripted Cartesian control in torque space: a fallback reacher/placer and the scripted grasp action.
+
+A Jacobian-transpose PD law on the grip site (position, and optionally the gripper's yaw about
+world z), expressed as a normalized action for the JOINT_TORQUE controller, which adds gravity
+compensation. It is used to produce place-task start states before a reach policy is trained,
+and as a baseline for the learned options.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+#: Section 4.3: the grasp holds every joint still (action 0) and closes the gripper at +0.5.
+GRASP_ACTION: np.ndarray = np.array([0, 0, 0, 0, 0, 0, 0, 0.5], dtype=np.float32)
+#: Gripper action that opens the fingers (Eq. 11: negative opens).
+OPEN: float = -1.0
+
+
+@dataclass(frozen=True)
+class PDGains:
+    """Operational-space PD gains: stiffness (1/s^2) and damping ratio, as robosuite's OSC uses them."""
+
+    kp: float = 150.0
+    kp_rot: float = 150.0
+    damping_ratio: float = 1.0
+    kd_joint: float = 2.0  # null-space joint damping, Nm s/rad
+
+
+@dataclass
+class ArmRefs:
+    """MuJoCo indices the controller needs; filled from a robosuite robot."""
+
+    site_id: int
+    qpos_idx: np.ndarray  # (7,) arm joint qpos addresses
+    dof_idx: np.ndarray  # (7,) arm joint dof addresses
+
+
+def yaw_error(site_xmat: np.ndarray, yaw_target: float) -> float:
+    """Signed error (rad) about world z between the gripper's closing axis and `yaw_target`.
+
+    The two-finger gripper is symmetric under a half turn, so the error is wrapped to [-pi/2, pi/2].
+    The fingers close along the grip site's local x axis (measured: the finger bodies sit at
+    +-2 cm along it); its projection on the horizontal plane gives the gripper's yaw.
+    """
+    x_axis = site_xmat.reshape(3, 3)[:, 0]
+    yaw = np.arctan2(x_axis[1], x_axis[0])
+    return float((yaw_target - yaw + np.pi / 2) % np.pi - np.pi / 2)
+
+
+def pd_action(
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    refs: ArmRefs,
+    target: np.ndarray,
+    torque_scale: float,
+    yaw_target: float | None = None,
+    gripper: float = OPEN,
+    gains: PDGains = PDGains(),
+) -> np.ndarray:
+    """Action (8,) in [-1, 1] that drives the grip site to `target` (3,), m.
+
+    Operational-space control (tau = J^T Lambda (kp e - kd v)), like robosuite's OSC but expressed
+    as joint torques for the JOINT_TORQUE controller, which adds gravity compensation. The gripper
+    is kept pointing down, and turned to `yaw_target` (rad) about world z if given.
+    """
+    nv = model.nv
+    jacp = np.zeros((3, nv))
+    jacr = np.zeros((3, nv))
+    mujoco.mj_jacSite(model, data, jacp, jacr, refs.site_id)
+    dof = refs.dof_idx
+    jac = np.vstack([jacp[:, dof], jacr[:, dof]])  # (6, 7)
+    full_m = np.zeros((nv, nv))
+    mujoco.mj_fullM(model, full_m, data.qM)
+    m_inv = np.linalg.inv(full_m[np.ix_(dof, dof)])
+    lam = np.linalg.pinv(jac @ m_inv @ jac.T, rcond=1e-4)  # (6, 6) operational-space inertia
+    qdot = data.qvel[dof]
+    twist = jac @ qdot
+    xmat = data.site_xmat[refs.site_id].reshape(3, 3)
+    rot_err = np.cross(xmat[:, 2], np.array([0.0, 0.0, -1.0]))  # z axis down
+    yaw_gain = 1.0
+    if yaw_target is not None:
+        rot_err[2] += yaw_error(xmat, yaw_target)
+    else:
+        rot_err[2] = 0.0
+        yaw_gain = 0.0
+    kd, kd_rot = 2 * np.sqrt(gains.kp) * gains.damping_ratio, 2 * np.sqrt(gains.kp_rot) * gains.damping_ratio
+    acc = np.concatenate([
+        gains.kp * (target - data.site_xpos[refs.site_id]) - kd * twist[:3],
+        gains.kp_rot * rot_err - kd_rot * twist[3:] * np.array([1.0, 1.0, yaw_gain]),
+    ])
+    tau = jac.T @ (lam @ acc)
+    # null-space damping keeps the redundant joint from drifting
+    j_bar = m_inv @ jac.T @ lam
+    null = np.eye(len(dof)) - jac.T @ j_bar.T
+    tau += null @ (-gains.kd_joint * qdot)
+    action = np.empty(8, dtype=np.float32)
+    action[:7] = np.clip(tau / torque_scale, -1.0, 1.0)
+    action[7] = gripper
+    return action
+
+
+def carrot(p_ee: np.ndarray, goal: np.ndarray, max_step: float) -> np.ndarray:
+    """A target at most `max_step` m from `p_ee` towards `goal`: limits the approach speed."""
+    d = goal - p_ee
+    n = float(np.linalg.norm(d))
+    return goal if n <= max_step else p_ee + d * (max_step / n)
+
+
+def waypoint(p_ee: np.ndarray, goal: np.ndarray, hover: float, tol_xy: float = 0.01) -> np.ndarray:
+    """Approach from above: `hover` m over the goal until aligned in x, y within `tol_xy`, then descend
+    slowly (a 1 cm carrot, about 6 cm/s) so the arm arrives nearly at rest for the grasp."""
+    if np.linalg.norm(p_ee[:2] - goal[:2]) > tol_xy and p_ee[2] > goal[2] + 0.5 * hover:
+        return goal + np.array([0.0, 0.0, hover])
+    if np.linalg.norm(p_ee[:2] - goal[:2]) > 2 * tol_xy:
+        return goal + np.array([0.0, 0.0, hover])
+    return carrot(p_ee, goal, 0.01)
+
+
+def transfer_waypoint(p_ee: np.ndarray, goal: np.ndarray, safe_z: float, tol_xy: float = 0.03) -> np.ndarray:
+    """Carry over an obstacle: rise to `safe_z`, move across at that height, then descend to `goal`."""
+    far = np.linalg.norm(p_ee[:2] - goal[:2]) > tol_xy
+    if far and p_ee[2] < safe_z - 0.03:
+        return np.array([p_ee[0], p_ee[1], safe_z])
+    if far:
+        return np.array([goal[0], goal[1], safe_z])
+    return goal

@@ -1,0 +1,53 @@
+"""The `hrl` command line: one subcommand per job; each module under hrl/commands/ adds its own."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Callable, Optional, Sequence
+
+from hrl.commands import demo, run
+
+#: (module) each with `NAME`, `HELP`, `add_arguments(parser)` and `main(args) -> int`.
+_COMMANDS = (demo, run)
+
+
+class UserError(Exception):
+    """A mistake in the user's input: printed as one line, with what to do, and exit status 2."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="hrl",
+        description=(
+            "Hierarchical RL for pick-and-place on a Franka Panda (robosuite PickPlace, MuJoCo): "
+            "reach/grasp/place options, a manager that sequences them, and MCAP episode logs."
+        ),
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for mod in _COMMANDS:
+        p = sub.add_parser(mod.NAME, help=mod.HELP, description=mod.__doc__)
+        mod.add_arguments(p)
+        p.set_defaults(_main=mod.main)
+    return parser
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    fn: Optional[Callable[[argparse.Namespace], int]] = getattr(args, "_main", None)
+    if fn is None:
+        parser.print_help()
+        return 2
+    try:
+        return int(fn(args) or 0)
+    except (UserError, ValueError, FileNotFoundError) as exc:
+        print(f"hrl {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"hrl {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,134 @@
+"""Replay buffer of SAC: preallocated numpy ring arrays; terminated and truncated are stored apart."""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple, Union
+
+import numpy as np
+import torch
+
+ArrayLike = Union[np.ndarray, float, bool]
+
+
+class ReplayBatch(NamedTuple):
+    """A sampled minibatch, all float32 torch tensors on the buffer's device (B = batch size)."""
+
+    obs: torch.Tensor
+    """(B, obs_dim) raw (unnormalized) observations s_t."""
+    actions: torch.Tensor
+    """(B, act_dim) actions a_t in [-1, 1]."""
+    rewards: torch.Tensor
+    """(B,) rewards r(s_t, a_t), unscaled."""
+    next_obs: torch.Tensor
+    """(B, obs_dim) the real s_{t+1}: the final observation when the episode ended, not the reset one."""
+    terminated: torch.Tensor
+    """(B,) 1.0 where s_{t+1} is terminal (MDP end): the only flag that stops the bootstrap of Eq. 2."""
+    truncated: torch.Tensor
+    """(B,) 1.0 where the episode was cut by a time limit: kept for logging; the target still bootstraps."""
+
+
+class ReplayBuffer:
+    """FIFO ring of capacity transitions; add_batch writes N envs' transitions at once."""
+
+    def __init__(self, obs_dim: int, act_dim: int, capacity: int, device: Union[str, torch.device] = "cpu") -> None:
+        if capacity < 1:
+            raise ValueError(f"capacity must be >= 1, got {capacity}")
+        self.obs_dim, self.act_dim, self.capacity = obs_dim, act_dim, capacity
+        self.device = torch.device(device)
+        # np.zeros maps pages lazily: a 1M-transition buffer costs memory only as it fills (~430 MB full).
+        self.obs = np.zeros((capacity, obs_dim), dtype=np.float32)
+        self.next_obs = np.zeros((capacity, obs_dim), dtype=np.float32)
+        self.actions = np.zeros((capacity, act_dim), dtype=np.float32)
+        self.rewards = np.zeros(capacity, dtype=np.float32)
+        self.terminated = np.zeros(capacity, dtype=bool)
+        self.truncated = np.zeros(capacity, dtype=bool)
+        self.pos = 0
+        """Index of the next write."""
+        self.size = 0
+        """Number of valid transitions, <= capacity."""
+
+    def __len__(self) -> int:
+        return self.size
+
+    def add(
+        self, obs: np.ndarray, action: np.ndarray, reward: float, next_obs: np.ndarray, terminated: bool, truncated: bool
+    ) -> None:
+        """Store one transition: obs (obs_dim,), action (act_dim,), scalars for the rest."""
+        self.add_batch(obs[None], action[None], np.asarray([reward]), next_obs[None], [terminated], [truncated])
+
+    def add_batch(
+        self,
+        obs: np.ndarray,
+        actions: np.ndarray,
+        rewards: ArrayLike,
+        next_obs: np.ndarray,
+        terminated: Any,
+        truncated: Any,
+    ) -> None:
+        """Store N transitions: obs/next_obs (N, obs_dim), actions (N, act_dim), rewards/flags (N,).
+
+        next_obs must be the real next state; with auto-resetting vector envs pass the final observation
+        for the envs that ended (gymnasium's infos["final_obs"]), not the first obs of the new episode.
+        """
+        obs = np.asarray(obs, dtype=np.float32).reshape(-1, self.obs_dim)
+        n = obs.shape[0]
+        if n > self.capacity:  # only the newest capacity transitions would survive anyway
+            keep = slice(n - self.capacity, n)
+            return self.add_batch(
+                obs[keep], np.asarray(actions)[keep], np.asarray(rewards)[keep], np.asarray(next_obs)[keep],
+                np.asarray(terminated)[keep], np.asarray(truncated)[keep],
+            )  # fmt: skip
+        idx = (self.pos + np.arange(n)) % self.capacity  # wraps around the end of the ring
+        self.obs[idx] = obs
+        self.next_obs[idx] = np.asarray(next_obs, dtype=np.float32).reshape(n, self.obs_dim)
+        self.actions[idx] = np.asarray(actions, dtype=np.float32).reshape(n, self.act_dim)
+        self.rewards[idx] = np.asarray(rewards, dtype=np.float32).reshape(n)
+        self.terminated[idx] = np.asarray(terminated, dtype=bool).reshape(n)
+        self.truncated[idx] = np.asarray(truncated, dtype=bool).reshape(n)
+        self.pos = int((self.pos + n) % self.capacity)
+        self.size = min(self.size + n, self.capacity)
+
+    def sample(self, batch_size: int, rng: np.random.Generator) -> ReplayBatch:
+        """Draw batch_size transitions uniformly with replacement, using rng (the caller's generator)."""
+        if self.size == 0:
+            raise ValueError("cannot sample from an empty ReplayBuffer; add transitions first")
+        idx = rng.integers(0, self.size, size=batch_size)
+
+        def t(x: np.ndarray) -> torch.Tensor:
+            return torch.from_numpy(np.ascontiguousarray(x, dtype=np.float32)).to(self.device)
+
+        return ReplayBatch(
+            obs=t(self.obs[idx]),
+            actions=t(self.actions[idx]),
+            rewards=t(self.rewards[idx]),
+            next_obs=t(self.next_obs[idx]),
+            terminated=t(self.terminated[idx]),
+            truncated=t(self.truncated[idx]),
+        )
+
+    def state_dict(self) -> dict[str, Any]:
+        """The filled part only (rows [0, size)) plus pos/size/capacity: small until the buffer is full."""
+        n = self.size
+        return {
+            "capacity": self.capacity,
+            "pos": self.pos,
+            "size": n,
+            "obs": self.obs[:n].copy(),
+            "next_obs": self.next_obs[:n].copy(),
+            "actions": self.actions[:n].copy(),
+            "rewards": self.rewards[:n].copy(),
+            "terminated": self.terminated[:n].copy(),
+            "truncated": self.truncated[:n].copy(),
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restore from state_dict(); the capacity must be the same (ring positions depend on it)."""
+        if int(state["capacity"]) != self.capacity:
+            raise ValueError(
+                f"replay state has capacity {state['capacity']}, this buffer {self.capacity}; build the "
+                "buffer with the checkpoint's buffer_size"
+            )
+        n = int(state["size"])
+        for name in ("obs", "next_obs", "actions", "rewards", "terminated", "truncated"):
+            getattr(self, name)[:n] = state[name]
+        self.size, self.pos = n, int(state["pos"])

@@ -1,0 +1,126 @@
+"""The options of the paper (reach, grasp, place) and a scripted release that ends the episode."""
+
+from __future__ import annotations
+
+from typing import Any, Mapping, Optional
+
+import numpy as np
+
+from envs.layout import GRIPPER_QPOS, OBS_LAYOUT, P_EE, P_PICK
+from envs.scripted import GRASP_ACTION
+from envs.start_states import CLOSED_WIDTH, GRASP_STEPS
+from options.base import Option, Reason
+from options.policies import Policy, ScriptedRetreat
+from options.predicates import place_done, reach_done
+
+_P_PLACE = OBS_LAYOUT["p_place"]
+
+
+class NoPolicyError(RuntimeError):
+    """An option was asked to run without a policy."""
+
+
+class _PolicyOption(Option):
+    """An option that runs a policy: a trained network (obs -> action) or a scripted controller."""
+
+    def __init__(self, policy: Optional[Policy] = None, budget: int = 300) -> None:
+        self.policy = policy
+        self.budget = budget
+
+    def start(self, env: Any) -> None:
+        if self.policy is None:
+            raise NoPolicyError(
+                f"the {self.name} option has no policy: train one with `hrl train-option {self.name}` and "
+                f"pass its checkpoint, or pass policy=Scripted{self.name.capitalize()}() for the scripted fallback"
+            )
+        bind = getattr(self.policy, "bind", None)
+        if bind is not None:
+            bind(env)
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        return np.asarray(self.policy(obs), dtype=np.float32)
+
+
+class ReachOption(_PolicyOption):
+    """Reach: goal P_pick; terminates on Eq. 20."""
+
+    name = "reach"
+
+    def termination(self, obs: np.ndarray, info: Mapping[str, Any]) -> Optional[Reason]:
+        return Reason.SUCCESS if reach_done(obs[P_EE], obs[P_PICK]) else None  # Eq. 20
+
+
+class PlaceOption(_PolicyOption):
+    """Place: goal P_place; can start only while the object is held; Eq. 21, or fails on a drop."""
+
+    name = "place"
+
+    def can_start(self, obs: np.ndarray, info: Mapping[str, Any]) -> bool:
+        return bool(info.get("object_held", False))
+
+    def termination(self, obs: np.ndarray, info: Mapping[str, Any]) -> Optional[Reason]:
+        if not info.get("object_in_hand", True):
+            return Reason.FAILED  # the object has left the hand
+        return Reason.SUCCESS if place_done(obs[P_EE], obs[_P_PLACE]) else None  # Eq. 21
+
+
+class GraspOption(Option):
+    """Section 4.3: joints still (action 0), gripper closing at +0.5.
+
+    Succeeds once robosuite's grasp check has held for `hold_steps` steps (the grip force builds);
+    fails when the fingers have closed without the object, or when the budget is spent.
+    """
+
+    name = "grasp"
+    budget_reason = Reason.FAILED
+
+    def __init__(self, budget: int = GRASP_STEPS, hold_steps: int = 3) -> None:
+        self.budget, self.hold_steps = budget, hold_steps
+        self._held = 0
+
+    def can_start(self, obs: np.ndarray, info: Mapping[str, Any]) -> bool:
+        # Anywhere the hand is empty and open: closing early is allowed (and fails), which the
+        # `miss` perturbation and a learned manager rely on.
+        q = obs[GRIPPER_QPOS]
+        return not info.get("object_held", False) and (q[0] - q[1]) > 2 * CLOSED_WIDTH
+
+    def start(self, env: Any) -> None:
+        self._held = 0
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        return GRASP_ACTION.copy()
+
+    def termination(self, obs: np.ndarray, info: Mapping[str, Any]) -> Optional[Reason]:
+        self._held = self._held + 1 if info.get("object_held") else 0
+        if self._held >= self.hold_steps:
+            return Reason.SUCCESS
+        q = obs[GRIPPER_QPOS]
+        if q[0] - q[1] < CLOSED_WIDTH:
+            return Reason.FAILED  # closed on air
+        return None
+
+
+class ReleaseOption(Option):
+    """Scripted release after place: open the gripper, rise 10 cm, and wait for the object to settle.
+
+    Succeeds once robosuite's success check holds (object in its bin, gripper away from it).
+    """
+
+    name = "release"
+    budget_reason = Reason.FAILED
+
+    def __init__(self, budget: int = 40) -> None:
+        self.budget = budget
+        self.policy = ScriptedRetreat()
+
+    def can_start(self, obs: np.ndarray, info: Mapping[str, Any]) -> bool:
+        return bool(info.get("object_held", False))
+
+    def start(self, env: Any) -> None:
+        self.policy.bind(env)
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        return self.policy(obs)
+
+    def termination(self, obs: np.ndarray, info: Mapping[str, Any]) -> Optional[Reason]:
+        return Reason.SUCCESS if info.get("object_placed") else None

@@ -1,0 +1,76 @@
+"""Policies that options run: a callable obs -> action, or scripted controllers that read the sim."""
+
+from __future__ import annotations
+
+from typing import Any, Callable, Optional, Protocol
+
+import numpy as np
+
+from envs.scripted import OPEN, pd_action, transfer_waypoint
+from envs.start_states import scripted_reach_action
+
+Policy = Callable[[np.ndarray], np.ndarray]
+
+#: The scripted placer carries the object at this grip-site height over the bin walls (m). The
+#: walls rise 0.1 m above the bins' base (z = 0.8 m) and the milk hangs 12.5 cm below the grip site.
+SAFE_Z: float = 1.08
+
+
+class Scripted(Protocol):
+    """A scripted policy bound to an env at option start."""
+
+    def bind(self, env: Any) -> None: ...
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray: ...
+
+
+class ScriptedReach:
+    """The fallback reach policy: operational-space control to P_pick from above (`envs.scripted`)."""
+
+    def __init__(self) -> None:
+        self.env: Any = None
+
+    def bind(self, env: Any) -> None:
+        self.env = env
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        return scripted_reach_action(self.env)
+
+
+class ScriptedPlace:
+    """The fallback place policy: lift to SAFE_Z, carry over the wall, descend to P_place, gripper closed."""
+
+    def __init__(self, grip: float = 0.5) -> None:
+        self.env: Any = None
+        self.grip = grip
+
+    def bind(self, env: Any) -> None:
+        self.env = env
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        e = self.env
+        p_ee = e.data.site_xpos[e.refs.site_id]
+        target = transfer_waypoint(p_ee, e.p_place, SAFE_Z)
+        return pd_action(e.model, e.data, e.refs, target, e.torque_scale, None, gripper=self.grip)
+
+
+class ScriptedRetreat:
+    """Open the gripper in place, then rise straight up away from the released object."""
+
+    def __init__(self, open_steps: int = 10, rise: float = 0.1) -> None:
+        self.open_steps, self.rise = open_steps, rise
+        self.env: Any = None
+        self._t = 0
+        self._start: Optional[np.ndarray] = None
+
+    def bind(self, env: Any) -> None:
+        self.env, self._t = env, 0
+        self._start = env.data.site_xpos[env.refs.site_id].copy()
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        e = self.env
+        self._t += 1
+        target = self._start if self._t <= self.open_steps else self._start + np.array([0.0, 0.0, self.rise])
+        return pd_action(e.model, e.data, e.refs, target, e.torque_scale, None, gripper=OPEN)
+
+

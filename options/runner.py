@@ -1,0 +1,64 @@
+"""Runs one option on an environment until its termination, its budget or the episode's end."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Callable, Mapping, Optional
+
+import numpy as np
+
+from options.base import Option, Reason
+
+
+@dataclass
+class OptionResult:
+    """What one run of an option did."""
+
+    option: str
+    reason: Reason
+    steps: int
+    ret: float  # sum of the env's rewards over the option's steps
+    obs: np.ndarray  # (52,) the observation after the option's last step
+    info: Mapping[str, Any] = field(repr=False)
+    terminated: bool = False  # the env episode terminated during the option
+    truncated: bool = False  # the env episode hit its horizon during the option
+
+
+#: Called after every step: (step index within the option, action, obs, reward, info).
+StepHook = Callable[[int, np.ndarray, np.ndarray, float, Mapping[str, Any]], None]
+
+
+def run_option(
+    env: Any,
+    option: Option,
+    obs: Optional[np.ndarray] = None,
+    info: Optional[Mapping[str, Any]] = None,
+    on_step: Optional[StepHook] = None,
+) -> OptionResult:
+    """Run `option` on `env` (a gymnasium env over `PickPlaceEnv`) from its current state.
+
+    `obs` and `info` default to the env's last observation and info. Returns `Reason.FAILED`
+    with no step taken if the option's initiation set does not hold.
+    """
+    base = env.unwrapped
+    obs = base.last_obs if obs is None else obs
+    info = base.last_info if info is None else info
+    if not option.can_start(obs, info):
+        return OptionResult(option.name, Reason.FAILED, 0, 0.0, obs, info)
+    option.start(base)
+    ret, steps = 0.0, 0
+    terminated = truncated = False
+    reason: Optional[Reason] = None
+    while reason is None:
+        action = option.act(obs)
+        obs, reward, terminated, truncated, info = env.step(action)
+        ret += reward
+        steps += 1
+        if on_step is not None:
+            on_step(steps, action, obs, reward, info)
+        reason = option.termination(obs, info)
+        if reason is None and steps >= option.budget:
+            reason = getattr(option, "budget_reason", Reason.TIMEOUT)
+        if reason is None and (terminated or truncated):
+            reason = Reason.TIMEOUT  # the env's episode ended under the option (see `terminated`, `truncated`)
+    return OptionResult(option.name, reason, steps, ret, obs, info, terminated, truncated)

@@ -1,0 +1,117 @@
+"""The real robosuite env: observation, reward, seeding, gymnasium's checker, input errors."""
+
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import envs
+from envs import OBS_LAYOUT
+from envs.layout import P_EE
+from envs.rewards import REACH_WEIGHTS, energy_forces
+
+
+def test_observation_matches_robosuite_slice_by_slice(reach_can):
+    env = reach_can
+    obs, _ = env.reset(seed=3)
+    for _ in range(5):
+        obs, *_ = env.step(env.action_space.sample())
+    ro = env.robosuite._get_observations(force_update=True)
+    L = OBS_LAYOUT
+    np.testing.assert_allclose(obs[L["s_ee"]][:3], ro["robot0_eef_pos"], atol=1e-6)
+    np.testing.assert_allclose(obs[L["s_ee"]][3:], ro["robot0_eef_quat"], atol=1e-6)
+    np.testing.assert_allclose(obs[L["s_pick"]][:3], ro["Can_pos"], atol=1e-6)  # the can's grasp point is its body
+    np.testing.assert_allclose(obs[L["s_pick"]][3:], ro["Can_quat"], atol=1e-6)
+    np.testing.assert_allclose(obs[L["s_pick_rel"]], obs[L["s_ee"]] - obs[L["s_pick"]], atol=1e-6)
+    np.testing.assert_allclose(obs[L["p_place_rel"]], obs[L["s_ee"]][:3] - obs[L["p_place"]], atol=1e-6)
+    np.testing.assert_allclose(obs[L["cos_q"]], ro["robot0_joint_pos_cos"], atol=1e-6)
+    np.testing.assert_allclose(obs[L["sin_q"]], ro["robot0_joint_pos_sin"], atol=1e-6)
+    np.testing.assert_allclose(obs[L["qdot"]], ro["robot0_joint_vel"], atol=1e-5)
+    np.testing.assert_allclose(obs[L["gripper"]][:2], ro["robot0_gripper_qpos"], atol=1e-6)
+    np.testing.assert_allclose(obs[L["gripper"]][2:], ro["robot0_gripper_qvel"], atol=1e-5)
+    # P_place sits RELEASE_HEIGHT above the centre of the can's bin quarter
+    rs = env.robosuite
+    np.testing.assert_allclose(obs[L["p_place"]][:2], rs.target_bin_placements[rs.object_id][:2], atol=1e-6)
+    assert obs[L["p_place"]][2] == pytest.approx(rs.bin2_pos[2] + envs.RELEASE_HEIGHT)
+    assert obs.dtype == np.float32 and obs.shape == (52,)
+
+
+def test_reward_is_eq12_18_recomputed_from_sim(reach_can):
+    env = reach_can
+    env.reset(seed=1)
+    for _ in range(10):
+        obs, reward, _, _, info = env.step(env.action_space.sample())
+        d = env.data.site_xpos[env.refs.site_id] - env.p_pick()
+        f = energy_forces(env.data.actuator_force, env._arm_act_idx, env._finger_act_idx)
+        expect = REACH_WEIGHTS.k_x * d[0] ** 2 + REACH_WEIGHTS.k_y * d[1] ** 2 + REACH_WEIGHTS.k_z * d[2] ** 2
+        expect += -0.00003 * np.abs(f).sum()
+        assert reward == pytest.approx(expect, rel=1e-6, abs=1e-9)
+        assert reward == pytest.approx(sum(info["reward_terms"].values()))
+        assert set(info["reward_terms"]) == {"r_x", "r_y", "r_z", "r_energy"}
+
+
+def test_same_seed_same_trajectory():
+    a = envs.make("reach", seed=5)
+    b = envs.make("reach", seed=99)
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-1, 1, size=(40, 8))
+    for seed in (11, 12):
+        oa, ia = a.reset(seed=seed)
+        ob, ib = b.reset(seed=seed)
+        assert ia["object"] == ib["object"]
+        np.testing.assert_array_equal(oa, ob)
+        for act in actions:
+            oa, ra, *_ = a.step(act)
+            ob, rb, *_ = b.step(act)
+            np.testing.assert_array_equal(oa, ob)
+            assert ra == rb
+    objs = {a.reset(seed=s)[1]["object"] for s in range(12)}
+    assert len(objs) >= 3, "the object should be drawn per episode"
+
+
+def test_full_action_moves_the_end_effector(reach_can):
+    env = reach_can
+    obs, _ = env.reset(seed=0)
+    start = obs[P_EE].copy()
+    for _ in range(20):  # 1 s
+        obs, *_ = env.step(np.array([0, 1, 0, 0, 0, 0, 0, 0], dtype=np.float32))
+    assert np.linalg.norm(obs[P_EE] - start) > 0.05
+    # and a zero action holds still (gravity compensation)
+    env.reset(seed=0)
+    obs0 = env.last_obs[P_EE].copy()
+    for _ in range(20):
+        obs, *_ = env.step(np.zeros(8))
+    assert np.linalg.norm(obs[P_EE] - obs0) < 0.01
+
+
+@pytest.mark.parametrize("task", ["reach", "place", "pick_place"])
+def test_gymnasium_check_env(task):
+    env = envs.make(task, seed=0, object="can" if task == "place" else None)
+    check_env(env, skip_render_check=True)
+    env.close()
+
+
+def test_bad_input_is_a_clear_value_error(reach_can):
+    with pytest.raises(ValueError, match="pick_place, reach, place"):
+        envs.make("fly")
+    with pytest.raises(ValueError, match="milk, bread, cereal, can"):
+        envs.make("reach", object="banana")
+    with pytest.raises(ValueError, match="valid overrides: .*horizon"):
+        envs.make("reach", hoizon=3)
+    env = reach_can
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="shape"):
+        env.step(np.zeros(7))
+    with pytest.raises(ValueError, match="NaN"):
+        env.step(np.array([0, 0, np.nan, 0, 0, 0, 0, 0]))
+    with pytest.raises(ValueError, match="NaN or inf"):
+        env.step(np.array([0, 0, 0, 0, 0, 0, 0, np.inf]))
+    env.step(np.zeros(8))  # still usable after the rejected actions
+
+
+def test_terminated_and_truncated_stay_apart():
+    env = envs.make("reach", seed=0, object="can", horizon=5)
+    env.reset(seed=0)
+    flags = [env.step(np.zeros(8))[2:4] for _ in range(5)]
+    assert flags[-1] == (False, True) and all(f == (False, False) for f in flags[:-1])
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(np.zeros(8))

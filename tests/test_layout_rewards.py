@@ -1,0 +1,74 @@
+"""Pure functions: the Eq. 9 layout, the Eq. 12-18 reward terms, the Eq. 20/21 predicates."""
+
+import numpy as np
+import pytest
+
+from envs import OBS_DIM, OBS_LAYOUT
+from envs.objects import grasp_yaw
+from envs.rewards import PLACE_WEIGHTS, REACH_WEIGHTS, energy_forces, reward_terms
+from options import place_done, reach_done
+
+
+def test_layout_is_eq9_in_order_and_contiguous():
+    names = list(OBS_LAYOUT)
+    assert names == ["s_ee", "s_pick", "s_pick_rel", "p_place", "p_place_rel", "cos_q", "sin_q", "qdot", "gripper"]
+    widths = [OBS_LAYOUT[n].stop - OBS_LAYOUT[n].start for n in names]
+    assert widths == [7, 7, 7, 3, 3, 7, 7, 7, 4]
+    stops = [OBS_LAYOUT[n].stop for n in names]
+    assert [OBS_LAYOUT[n].start for n in names] == [0] + stops[:-1]
+    assert OBS_DIM == 52 == stops[-1]
+    with pytest.raises(TypeError):
+        OBS_LAYOUT["x"] = slice(0, 1)  # read-only
+
+
+def test_reward_terms_hand_computed():
+    p_ee, goal = np.array([0.1, 0.2, 0.3]), np.array([0.0, 0.0, 0.0])
+    forces = np.array([1.0, -2.0, 3.0, 0, 0, 0, 0, 4.0])
+    t = reward_terms(p_ee, goal, forces, REACH_WEIGHTS)
+    assert t["r_x"] == pytest.approx(-2 * 0.01)
+    assert t["r_y"] == pytest.approx(-2 * 0.04)
+    assert t["r_z"] == pytest.approx(-0.5 * 0.09)
+    assert t["r_energy"] == pytest.approx(-0.00003 * 10.0)
+    t = reward_terms(p_ee, goal, forces, PLACE_WEIGHTS)
+    assert t["r_x"] + t["r_y"] + t["r_z"] == pytest.approx(-(0.01 + 0.04 + 0.09))
+
+
+def test_energy_forces_takes_seven_arm_and_mean_finger():
+    f = np.array([1, -2, 3, -4, 5, -6, 7, 8, -10], dtype=float)
+    out = energy_forces(f, np.arange(7), np.array([7, 8]))
+    assert out.shape == (8,)
+    np.testing.assert_allclose(out, [1, -2, 3, -4, 5, -6, 7, 9])
+
+
+@pytest.mark.parametrize("axis,tol", [(0, 0.00015), (1, 0.00015), (2, 0.0002)])
+def test_reach_done_at_thresholds(axis, tol):
+    goal = np.zeros(3)
+    inside, outside = np.zeros(3), np.zeros(3)
+    inside[axis] = np.sqrt(tol) * 0.999
+    outside[axis] = np.sqrt(tol) * 1.001
+    assert reach_done(inside, goal)
+    assert not reach_done(outside, goal)
+    assert not reach_done(-outside, goal)
+
+
+def test_reach_done_needs_every_axis():
+    d = np.array([0.012, 0.012, 0.014])  # each inside
+    assert reach_done(d, np.zeros(3))
+    assert not reach_done(d + [0.0, 0.001, 0.0], np.zeros(3))
+
+
+def test_place_done_at_threshold():
+    r = np.sqrt(0.00085)
+    u = np.array([1.0, 2.0, -2.0]) / 3.0
+    assert place_done(u * r * 0.999, np.zeros(3))
+    assert not place_done(u * r * 1.001, np.zeros(3))
+
+
+def test_grasp_yaw_turns_hand_parallel_to_nearest_wall():
+    half = np.array([0.2, 0.25])
+    # near a y wall (the wall runs along x): close along x
+    assert grasp_yaw("can", 1.0, np.array([0.0, 0.22]), np.zeros(2), half) == 0.0
+    # near an x wall: close along y
+    assert grasp_yaw("can", 1.0, np.array([0.18, 0.0]), np.zeros(2), half) == pytest.approx(np.pi / 2)
+    # the cereal box fixes it: its narrow side is the body's y axis
+    assert grasp_yaw("cereal", 0.3, np.zeros(2), np.zeros(2), half) == pytest.approx(0.3 + np.pi / 2)

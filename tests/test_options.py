@@ -1,0 +1,65 @@
+"""Options on the real env: scripted reach per object (Eq. 20), grasp on a can and on air, contract errors."""
+
+import numpy as np
+import pytest
+
+import envs
+from envs.start_states import run_reach
+from options import GraspOption, NoPolicyError, PlaceOption, ReachOption, Reason, ScriptedReach, run_option
+
+
+@pytest.mark.parametrize("obj", envs.OBJECTS)
+def test_scripted_reacher_meets_eq20_on_each_object(obj):
+    env = envs.make("reach", seed=0, object=obj)
+    hits = 0
+    for seed in range(3):
+        env.reset(seed=seed)
+        res = run_option(env, ReachOption(ScriptedReach()))
+        hits += res.reason is Reason.SUCCESS
+        assert res.terminated == (res.reason is Reason.SUCCESS)  # the reach task terminates on Eq. 20
+    assert hits == 3
+    env.close()
+
+
+def test_grasp_holds_a_can_between_open_fingers(pick_can):
+    env = pick_can
+    env.reset(seed=0)
+    assert run_reach(env)  # the scripted reacher puts the open fingers around the can on the table
+    obs = env.observe()
+    assert np.linalg.norm(obs[:3] - env.p_pick()) < 0.02 and not env.object_held()
+    res = run_option(env, GraspOption(), obs, dict(env.last_info, object_held=False))
+    assert res.reason is Reason.SUCCESS, res
+    assert env.object_held()
+    # joints held still: the grip site hardly moves while the fingers close
+    assert np.linalg.norm(env.observe()[:3] - obs[:3]) < 0.03
+
+
+def test_grasp_fails_on_empty_air(pick_can):
+    env = pick_can
+    env.reset(seed=0)
+    obs = env.last_obs
+    res = run_option(env, GraspOption(), obs, env.last_info)
+    assert res.reason is Reason.FAILED
+    assert 0 < res.steps <= GraspOption().budget
+    assert not env.object_held()
+
+
+def test_options_without_policy_refuse_with_a_message(reach_can):
+    env = reach_can
+    env.reset(seed=0)
+    with pytest.raises(NoPolicyError, match="hrl train-option reach"):
+        run_option(env, ReachOption())
+
+
+def test_place_cannot_start_without_the_object(reach_can):
+    env = reach_can
+    env.reset(seed=0)
+    res = run_option(env, PlaceOption(policy=lambda o: np.zeros(8)))
+    assert res.reason is Reason.FAILED and res.steps == 0
+
+
+def test_place_task_starts_with_the_object_held():
+    env = envs.make("place", seed=0, object="can")
+    obs, info = env.reset(seed=0)
+    assert info["object_held"] and info["reach_eq20"]
+    env.close()
