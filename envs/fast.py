@@ -26,7 +26,7 @@ buffers, controller goal/Jacobian caches, `objects_in_bins` (refreshed by `_chec
 Mixing is safe: a later `rs_env.step` sets fresh controller goals; `rs_env.reset()` works as usual.
 
 `fast_reset(rs_env)` is robosuite's soft reset (`hard_reset=False`) without the work that only
-re-derives constants or builds robosuite's own observations (about 4 ms -> about 1.3 ms here).
+re-derives constants or builds robosuite's own observations (median 3.2-4.0 ms -> 0.65-0.75 ms here).
 """
 
 from __future__ import annotations
@@ -68,8 +68,10 @@ def fast_reset(rs_env: Any) -> None:
     Kept, in robosuite's order: `sim.reset`, `_reset_internal` (robot pose noise, object placement,
     object choice: the same draws from `rs_env.rng`), `sim.forward`, `visualize`, `update_state`.
     """
-    if rs_env.hard_reset:
-        raise ValueError("fast_reset is for soft resets (hard_reset=False); call rs_env.reset()")
+    from robosuite.environments.manipulation.pick_place import PickPlace
+
+    if rs_env.hard_reset or not isinstance(rs_env, PickPlace):
+        raise ValueError("fast_reset is for a soft-reset (hard_reset=False) PickPlace env; call rs_env.reset()")
     robots = list(rs_env.robots)
     rs_env._setup_references = _noop  # instance attributes shadow the methods for this call only
     for robot in robots:
@@ -89,7 +91,9 @@ def fast_reset(rs_env: Any) -> None:
 
 
 class FastStepper:
-    """Steps a robosuite PickPlace env built by `envs.scene.make_pick_place`, bit-identically, ~4x faster.
+    """Steps a PickPlace env from `envs.scene.make_pick_place` bit-identically to `rs_env.step`.
+
+    Measured here: 3.5-4.5x robosuite's step, 80-90% of raw `mj_step` (the physics limit).
 
     Args:
         rs_env: the robosuite environment (one Panda, JOINT_TORQUE arm, GRIP gripper, lite_physics,
@@ -111,9 +115,10 @@ class FastStepper:
         arm_name = robot.arms[0]
         grip_name = f"{arm_name}_gripper"
         arm, grip = robot.part_controllers[arm_name], robot.part_controllers[grip_name]
-        if arm.name != "JOINT_TORQUE" or arm.interpolator is not None or not arm.use_torque_compensation:
+        if (arm.name != "JOINT_TORQUE" or arm.interpolator is not None or not arm.use_torque_compensation
+                or not arm.lite_physics):
             raise ValueError("arm controller must be JOINT_TORQUE with gravity compensation, no interpolator")
-        if grip.interpolator is not None or not grip.use_action_scaling or not arm.lite_physics:
+        if grip.interpolator is not None or not grip.use_action_scaling:
             raise ValueError("gripper controller must be GRIP with action scaling, no interpolator")
         if not all(robot._enabled_parts.get(p, False) for p in (arm_name, grip_name)):
             raise ValueError("arm and gripper parts must be enabled")

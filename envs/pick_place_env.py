@@ -12,6 +12,7 @@ from envs import objects as objs
 from envs.predicates import place_done, reach_done
 from envs.layout import ACT_DIM, OBS_DIM, OBS_LAYOUT, P_EE, P_PICK
 from envs.rewards import PLACE_WEIGHTS, REACH_WEIGHTS, energy_forces, reward_terms
+from envs.fast import FastStepper, fast_reset
 from envs.scene import HORIZON, TORQUE_SCALE, make_pick_place, reseed
 from envs.scripted import ArmRefs
 
@@ -57,6 +58,7 @@ class PickPlaceEnv(gym.Env):
         start_state: Optional[StartState] = None,
         require_held: bool = True,
         max_start_tries: int = 20,
+        fast: bool = True,
     ) -> None:
         self.task = task
         self.fixed_object = object
@@ -71,6 +73,10 @@ class PickPlaceEnv(gym.Env):
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(ACT_DIM,), dtype=np.float32)
         #: The robosuite environment underneath; its `.sim` has the MuJoCo state.
         self.robosuite = make_pick_place(object, seed, torque_scale)
+        #: The fast stepping path (`envs.fast`): the same trajectory as robosuite's step and soft
+        #: reset, bit for bit, at about 3.7x the speed. fast=False steps through robosuite itself.
+        self.fast = fast
+        self._fast = FastStepper(self.robosuite) if fast else None
         self.model: mujoco.MjModel = self.robosuite.sim.model._model
         self.data: mujoco.MjData = self.robosuite.sim.data._data
         self._t = 0
@@ -162,7 +168,10 @@ class PickPlaceEnv(gym.Env):
 
     def advance(self, action: np.ndarray) -> None:
         """One control step (1/20 s) of the simulation, with no episode bookkeeping."""
-        self.robosuite.step(action)
+        if self._fast is not None:
+            self._fast.step(action)
+        else:
+            self.robosuite.step(action)
 
     def _info(self, obs: np.ndarray, held: bool) -> dict[str, Any]:
         p_ee, p_pick = obs[P_EE], obs[P_PICK]
@@ -210,7 +219,10 @@ class PickPlaceEnv(gym.Env):
         for _ in range(tries):
             if self.fixed_object is None:
                 self.robosuite.object_id = int(self._object_rng.integers(len(objs.OBJECTS)))
-            self.robosuite.reset()
+            if self._fast is not None:
+                fast_reset(self.robosuite)
+            else:
+                self.robosuite.reset()
             self._setup_object()
             if self.task != "place":
                 break

@@ -6,10 +6,10 @@ import argparse
 import sys
 from typing import Callable, Optional, Sequence
 
-from hrl.commands import demo, run
+from hrl.commands import demo, eval_option, run, train_option
 
 #: (module) each with `NAME`, `HELP`, `add_arguments(parser)` and `main(args) -> int`.
-_COMMANDS = (demo, run)
+_COMMANDS = (demo, run, train_option, eval_option)
 
 
 class UserError(Exception):
@@ -26,7 +26,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for mod in _COMMANDS:
-        p = sub.add_parser(mod.NAME, help=mod.HELP, description=mod.__doc__)
+        p = sub.add_parser(mod.NAME, help=mod.HELP, description=mod.__doc__,
+                           formatter_class=argparse.RawDescriptionHelpFormatter)
         mod.add_arguments(p)
         p.set_defaults(_main=mod.main)
     return parser

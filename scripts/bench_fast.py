@@ -4,7 +4,7 @@ Prints control steps/s (1 control step = 25 x 0.002 s of physics) for:
   robosuite `env.step` (reference), FastStepper (exact), raw `mujoco.mj_step(m, d, 25)` with the
   control held (the physics limit of one core), a held-compensation variant (compensation computed
   once per control step: not exact, its divergence is printed), an `mjcb_control` callback variant
-  (exact, but a process-global hook, so not used), and robosuite's soft reset time.
+  (exact, but a process-global hook, so not used), robosuite's soft reset time and `fast_reset`'s.
 
     python scripts/bench_fast.py [--episodes 6] [--steps 300]
 """
@@ -22,7 +22,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from envs.fast import FastStepper  # noqa: E402
+from envs.fast import FastStepper, fast_reset  # noqa: E402
 from envs.scene import make_pick_place, reseed  # noqa: E402
 
 
@@ -30,7 +30,8 @@ def _arm_ctrl(fs: FastStepper, a: np.ndarray) -> None:
     """Hold-variant control: arm goal + the compensation currently in data (one value per control step)."""
     np.clip(np.clip(a[:7] * fs._a_scale, fs._tau_lo, fs._tau_hi) + fs._bias_arm, fs._arm_lo, fs._arm_hi,
             out=fs._ctrl_arm)
-    fs._ctrl_grip[:] = np.clip(fs._g_bias + fs._g_weight * fs._gripper.format_action(a[7:]), fs._grip_lo, fs._grip_hi)
+    grip = fs._g_bias + fs._g_weight * fs._gripper.format_action(a[7:])
+    fs._ctrl_grip[:] = np.clip(grip, fs._grip_lo, fs._grip_hi)
 
 
 def held_step(fs: FastStepper, a: np.ndarray) -> None:
@@ -72,17 +73,25 @@ def callback_stepper(fs: FastStepper) -> Callable[[np.ndarray], None]:
     return step
 
 
-def timed(env: Any, step: Callable[[np.ndarray], None], actions: np.ndarray) -> float:
-    """Seconds spent in `step` over episodes of actions (resets between episodes, not timed)."""
-    total = 0.0
+def timed(
+    env: Any, variants: dict[str, Callable[[np.ndarray], Any]], actions: np.ndarray
+) -> dict[str, tuple[float, float]]:
+    """(wall, CPU) seconds in each variant's step over episodes of actions.
+
+    Episodes are interleaved across variants (episode 0 of each, then episode 1, ...) so that a
+    change of load on a shared machine hits all variants alike; resets are not timed.
+    """
+    totals = {name: [0.0, 0.0] for name in variants}
     for ep, acts in enumerate(actions):
-        reseed(env, ep)
-        env.reset()
-        t0 = time.perf_counter()
-        for a in acts:
-            step(a)
-        total += time.perf_counter() - t0
-    return total
+        for name, step in variants.items():
+            reseed(env, ep)
+            env.reset()
+            t0, c0 = time.perf_counter(), time.process_time()
+            for a in acts:
+                step(a)
+            totals[name][0] += time.perf_counter() - t0
+            totals[name][1] += time.process_time() - c0
+    return {name: (w, c) for name, (w, c) in totals.items()}
 
 
 def divergence(steps: int) -> float:
@@ -119,27 +128,28 @@ def main() -> None:
         "held compensation (inexact)": lambda a: held_step(fs, a),
         "mjcb_control callback (exact)": callback_stepper(fs),
     }
-    rates = {name: n / timed(env, step, actions) for name, step in variants.items()}
-    ref, limit = rates["robosuite env.step"], rates["raw mj_step(m, d, 25), held ctrl"]
-    print(f"{'variant':36s} {'steps/s':>9s} {'x robosuite':>12s} {'% of physics':>13s}")
-    for name, r in rates.items():
-        print(f"{name:36s} {r:9.0f} {r / ref:12.2f} {100 * r / limit:12.1f}%")
+    secs = timed(env, variants, actions)
+    ref, limit = secs["robosuite env.step"], secs["raw mj_step(m, d, 25), held ctrl"]
+    print(f"{n} control steps per variant (1 step = 25 x 0.002 s); wall clock, and CPU time in brackets")
+    print(f"{'variant':36s} {'steps/s':>16s} {'x robosuite':>16s} {'% of physics':>18s}")
+    for name, (w, c) in secs.items():
+        print(f"{name:36s} {n / w:7.0f} ({n / c:6.0f}) {ref[0] / w:7.2f} ({ref[1] / c:6.2f}) "
+              f"{100 * limit[0] / w:7.1f}% ({100 * limit[1] / c:5.1f}%)")
 
     resets = []
     for i in range(100):
         t0 = time.perf_counter()
         env.reset()
         resets.append(time.perf_counter() - t0)
-    lean = []
-    for i in range(100):  # the state-changing part of a soft reset only, to show where the time goes
+    fast = []
+    for i in range(100):
         t0 = time.perf_counter()
-        env.sim.reset()
-        env._reset_internal()
-        env.sim.forward()
-        lean.append(time.perf_counter() - t0)
+        fast_reset(env)
+        fast.append(time.perf_counter() - t0)
     print(f"robosuite soft reset (hard_reset=False): median {1e3 * np.median(resets):.2f} ms, "
           f"p90 {1e3 * np.percentile(resets, 90):.2f} ms")
-    print(f"  of which sim.reset + _reset_internal + sim.forward: median {1e3 * np.median(lean):.2f} ms")
+    print(f"fast_reset (equivalent):                 median {1e3 * np.median(fast):.2f} ms, "
+          f"p90 {1e3 * np.percentile(fast, 90):.2f} ms")
     print(f"held-compensation divergence, {args.steps} random steps: max |dqpos| = {divergence(args.steps):.2e}")
 
 

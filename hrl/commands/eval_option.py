@@ -1,0 +1,48 @@
+"""Evaluate a trained option with its deterministic policy.
+
+reach: success by Eq. 20. place: success by Eq. 21, the object in its bin after release (the strict
+criterion) and how often the object was dropped. Both: mean episode length and steps/s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from hrl.atomic import write_text_atomic
+
+NAME = "eval-option"
+HELP = "evaluate a trained reach or place option (Eq. 20 / Eq. 21 / object in bin)"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("option", help="which option: reach or place")
+    p.add_argument("--checkpoint", default=None, metavar="PATH",
+                   help="option checkpoint; 'scripted' evaluates the scripted controller")
+    p.add_argument("--episodes", type=int, default=100, help="number of episodes (default 100)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the first episode (default 0)")
+    p.add_argument("--reach-checkpoint", default=None, metavar="PATH",
+                   help="place: reach policy producing the start states (default: scripted reacher)")
+    p.add_argument("--object", default=None, help="fix the object (default: random per episode)")
+    p.add_argument("--json", default=None, metavar="FILE", help="also write the results as JSON")
+
+
+def main(args: argparse.Namespace) -> int:
+    from hrl.cli import UserError
+    from hrl.train.config import OPTIONS
+    from hrl.train.evaluate import evaluate_checkpoint
+
+    if args.option not in OPTIONS:
+        raise UserError(f"unknown option {args.option!r}; choose one of {', '.join(OPTIONS)}")
+    if args.checkpoint is None:
+        raise UserError("--checkpoint is required (a ckpt_*.pt from `hrl train-option`, or 'scripted')")
+    if args.episodes < 1:
+        raise UserError("--episodes must be at least 1")
+    ck = None if args.checkpoint == "scripted" else args.checkpoint
+    res = evaluate_checkpoint(args.option, ck, args.episodes, args.seed, args.reach_checkpoint, args.object)
+    for k, v in res.items():
+        print(f"{k:>20}: {v:.4f}" if isinstance(v, float) else f"{k:>20}: {v}")
+    if args.json:
+        write_text_atomic(args.json, json.dumps(res, indent=2) + "\n")
+        print(f"wrote {args.json}")
+    return 0

@@ -1,0 +1,54 @@
+"""TrainConfig: what an option-training run does, beside the SAC hyperparameters (`SACConfig`)."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any, Mapping, Optional
+
+OPTIONS: tuple[str, ...] = ("reach", "place")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """An option-training run of SAC (Algorithm 1)."""
+
+    option: str = "reach"
+    """Which option to train: "reach" (task reach) or "place" (task place)."""
+    steps: int = 300_000
+    """Total env steps (transitions) to collect."""
+    seed: int = 0
+    """Seed of the env episodes (episode e uses seed * 1_000_003 + e) and of the agent."""
+    checkpoint_every: int = 10_000
+    """Env steps between checkpoints (a kill -9 loses at most this many)."""
+    keep_checkpoints: int = 2
+    """How many of the newest checkpoints to keep in the run folder."""
+    save_buffer: bool = True
+    """Checkpoints carry the replay buffer's filled part, so --resume continues with the same data."""
+    success_bonus: float = 0.0
+    """Reward added on the step that meets the option's termination set (Eq. 20/21); 0 is the paper's reward."""
+    object: Optional[str] = None
+    """Fix the object (milk, bread, cereal, can); None draws one per episode as the paper does."""
+    reach_checkpoint: Optional[str] = None
+    """place only: the trained reach policy that produces start states (Algorithm 1); None uses the scripted reacher."""
+    place_with_object: bool = True
+    """place only: train while holding the object (the test condition); False is the paper's variant."""
+    log_every: int = 1_000
+    """Env steps between TensorBoard scalar writes."""
+
+    def __post_init__(self) -> None:
+        if self.option not in OPTIONS:
+            raise ValueError(f"unknown option {self.option!r}; choose one of {', '.join(OPTIONS)}")
+        if self.steps < 1 or self.checkpoint_every < 1 or self.keep_checkpoints < 1:
+            raise ValueError("steps, checkpoint_every and keep_checkpoints must be >= 1")
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> "TrainConfig":
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(d) - known)
+        if unknown:
+            raise ValueError(f"unknown TrainConfig keys {unknown}; known keys are {sorted(known)}")
+        return cls(**dict(d))

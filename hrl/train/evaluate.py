@@ -1,0 +1,88 @@
+"""Deterministic evaluation of a trained option: Eq. 20 for reach; Eq. 21, object in bin and drops for place."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any, Callable, Optional
+
+import numpy as np
+
+from hrl.progress import progress
+from hrl.train import checkpoint as ckpt
+from hrl.train.config import TrainConfig
+from hrl.train.sac_trainer import make_option_env
+
+#: Evaluation episodes use seeds far from training's (training uses seed * 1_000_003 + e).
+EVAL_SEED_OFFSET = 10**9
+
+
+def evaluate_policy(env: Any, option: str, policy: Callable[[np.ndarray], np.ndarray], episodes: int,
+                    seed: int, desc: str = "eval") -> dict[str, Any]:
+    """Run `episodes` episodes (seeds seed, seed+1, ...) of `policy` on `env` and tally the outcomes."""
+    from options import ReleaseOption, run_option
+
+    success = placed = dropped = 0
+    steps: list[int] = []
+    sim_steps, t0 = 0, time.perf_counter()
+    with progress(total=episodes, desc=desc, unit="ep") as bar:
+        for i in range(episodes):
+            obs, info = env.reset(seed=EVAL_SEED_OFFSET + seed + i)
+            n, terminated, truncated, lost = 0, False, False, False
+            while not (terminated or truncated):
+                obs, _, terminated, truncated, info = env.step(policy(obs))
+                n += 1
+                lost |= option == "place" and not info["object_in_hand"]
+            success += bool(terminated)
+            steps.append(n)
+            sim_steps += n
+            if option == "place":
+                dropped += lost
+                if terminated and not lost:
+                    # Eq. 21 met with the object in hand: open the gripper and let it fall into the bin
+                    base = env.unwrapped
+                    base._needs_reset = False  # the release continues the finished episode
+                    r = run_option(env, ReleaseOption(), obs, info)
+                    sim_steps += r.steps
+                placed += bool(env.unwrapped.object_placed())
+            bar.update(1)
+            bar.set_postfix(success=f"{success / (i + 1):.0%}")
+    wall = time.perf_counter() - t0
+    out: dict[str, Any] = {
+        "option": option,
+        "episodes": episodes,
+        "seed": seed,
+        "success_rate": success / episodes,
+        "mean_steps": float(np.mean(steps)),
+        "steps_per_s": sim_steps / wall,
+    }
+    if option == "place":
+        out["object_placed_rate"] = placed / episodes
+        out["dropped_rate"] = dropped / episodes
+    return out
+
+
+def evaluate_checkpoint(option: str, checkpoint: Optional[str | Path], episodes: int, seed: int,
+                        reach_checkpoint: Optional[str] = None, object: Optional[str] = None) -> dict[str, Any]:
+    """Evaluate an option checkpoint (or the scripted controller when `checkpoint` is None)."""
+    cfg = TrainConfig(option=option, seed=seed, reach_checkpoint=reach_checkpoint, object=object)
+    env = make_option_env(cfg)
+    if checkpoint is None:
+        from options import ScriptedPlace, ScriptedReach
+
+        scripted = ScriptedReach() if option == "reach" else ScriptedPlace()
+        base = env.unwrapped
+        orig_reset = env.reset
+
+        def reset(**kw: Any) -> Any:  # bind the scripted controller to the env each episode
+            out = orig_reset(**kw)
+            scripted.bind(base)
+            return out
+
+        env.reset = reset  # type: ignore[method-assign]
+        policy: Callable[[np.ndarray], np.ndarray] = scripted
+    else:
+        policy = ckpt.load_policy(checkpoint)
+    result = evaluate_policy(env, option, policy, episodes, seed, desc=f"eval {option}")
+    result["checkpoint"] = str(checkpoint) if checkpoint else "scripted"
+    return result

@@ -1,0 +1,188 @@
+"""The option-training loop (Algorithm 1): collect with the SAC policy, update, log, checkpoint, resume."""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from collections import deque
+from pathlib import Path
+from typing import Any, Optional
+
+import numpy as np
+
+from hrl.atomic import write_text_atomic
+from hrl.progress import progress
+from hrl.sac import NonFiniteLossError, ReplayBuffer, SACAgent, SACConfig
+from hrl.train import checkpoint as ckpt
+from hrl.train.config import TrainConfig
+
+#: Exit status of a run stopped by a non-finite loss.
+EXIT_NAN = 3
+
+
+def make_option_env(cfg: TrainConfig) -> Any:
+    """The env an option trains on: task reach, or task place with Algorithm 1's start states."""
+    import envs
+
+    if cfg.option == "reach":
+        return envs.make("reach", seed=cfg.seed, object=cfg.object)
+    from envs.start_states import policy_reach_grasp, run_reach, scripted_reach_grasp
+
+    if cfg.reach_checkpoint is None:
+        producer = scripted_reach_grasp
+    else:
+        producer = policy_reach_grasp(ckpt.load_policy(cfg.reach_checkpoint))
+    if not cfg.place_with_object:  # the paper's variant: place from the reached state, no grasp
+        reach_policy = None if cfg.reach_checkpoint is None else ckpt.load_policy(cfg.reach_checkpoint)
+        producer = lambda env: run_reach(env, reach_policy)  # noqa: E731
+    return envs.make("place", seed=cfg.seed, object=cfg.object, start_state=producer,
+                     require_held=cfg.place_with_object)
+
+
+def episode_seed(cfg: TrainConfig, episode: int) -> int:
+    """The reset seed of training episode `episode`: runs are reproducible and resume mid-run."""
+    return cfg.seed * 1_000_003 + episode
+
+
+class Trainer:
+    """Owns the env, the agent, the buffer and the run folder of one option-training run."""
+
+    def __init__(self, cfg: TrainConfig, sac: SACConfig, run_dir: str | Path, resume: bool = False) -> None:
+        self.cfg, self.sac = cfg, sac
+        self.run_dir = Path(run_dir)
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        self.env = make_option_env(cfg)
+        obs_dim = self.env.observation_space.shape[0]
+        act_dim = self.env.action_space.shape[0]
+        self.agent = SACAgent(obs_dim, act_dim, sac)
+        self.buffer = ReplayBuffer(obs_dim, act_dim, sac.buffer_size)
+        self.rng = np.random.default_rng(cfg.seed)
+        self.step = 0
+        self.episode = 0
+        self.recent_success: deque[float] = deque(maxlen=20)
+        self.recent_return: deque[float] = deque(maxlen=20)
+        self.curve: list[dict[str, float]] = []
+        if resume:
+            self._resume()
+        write_text_atomic(self.run_dir / "config.json",
+                          json.dumps({"train": cfg.to_dict(), "sac": sac.to_dict()}, indent=2) + "\n")
+        from torch.utils.tensorboard import SummaryWriter
+
+        self.writer = SummaryWriter(str(self.run_dir), purge_step=self.step if resume else None)
+
+    # ------------------------------------------------------------------ checkpoints
+    def state(self) -> dict[str, Any]:
+        return {
+            "agent": self.agent.state_dict(),
+            "buffer": self.buffer.state_dict() if self.cfg.save_buffer else None,
+            "step": self.step,
+            "episode": self.episode,
+            "rng": self.rng.bit_generator.state,
+            "curve": self.curve,
+            "recent_success": list(self.recent_success),
+            "recent_return": list(self.recent_return),
+            "obs_layout": ckpt.layout_record(),
+            "train_config": self.cfg.to_dict(),
+        }
+
+    def save(self) -> Path:
+        path = ckpt.save(self.run_dir / f"ckpt_{self.step:09d}.pt", self.state())
+        ckpt.prune(self.run_dir, self.cfg.keep_checkpoints)
+        return path
+
+    def _resume(self) -> None:
+        path = ckpt.newest(self.run_dir)
+        if path is None:
+            print(f"no checkpoint in {self.run_dir}; starting a new run", file=sys.stderr)
+            return
+        state = ckpt.load(path)
+        self.agent.load_state_dict(state["agent"])
+        if state.get("buffer") is not None:
+            self.buffer.load_state_dict(state["buffer"])
+        self.step, self.episode = int(state["step"]), int(state["episode"])
+        self.rng.bit_generator.state = state["rng"]
+        self.curve = list(state.get("curve", []))
+        self.recent_success.extend(state.get("recent_success", []))
+        self.recent_return.extend(state.get("recent_return", []))
+        print(f"resumed from {path.name} at step {self.step} (episode {self.episode})", file=sys.stderr)
+
+    # ------------------------------------------------------------------ loop
+    def train(self) -> int:
+        """Run until cfg.steps env steps; returns 0, or EXIT_NAN after a non-finite loss."""
+        cfg, sac = self.cfg, self.sac
+        obs, _ = self.env.reset(seed=episode_seed(cfg, self.episode))
+        ep_ret, ep_len = 0.0, 0
+        t_last, s_last, u_count = time.perf_counter(), self.step, 0
+        bar = progress(total=cfg.steps, desc=f"train {cfg.option}", unit="step", initial=self.step)
+        try:
+            while self.step < cfg.steps:
+                if self.step < sac.learning_starts:
+                    action = self.agent.random_act(1, self.rng)[0]
+                else:
+                    action = self.agent.act(obs)
+                next_obs, reward, terminated, truncated, info = self.env.step(action)
+                if terminated:
+                    reward += cfg.success_bonus
+                self.buffer.add(obs, action, reward, next_obs, terminated, truncated)
+                self.agent.update_obs_stats(obs[None])
+                ep_ret += reward
+                ep_len += 1
+                prev, self.step = self.step, self.step + 1
+                obs = next_obs
+                if terminated or truncated:
+                    self._end_episode(terminated, ep_ret, ep_len)
+                    obs, _ = self.env.reset(seed=episode_seed(cfg, self.episode))
+                    ep_ret, ep_len = 0.0, 0
+                losses: dict[str, float] = {}
+                for _ in range(sac.updates_due(prev, self.step)):
+                    losses = self.agent.update(self.buffer.sample(sac.batch_size, self.rng))
+                    u_count += 1
+                if self.step % cfg.log_every == 0:
+                    now = time.perf_counter()
+                    sps, ups = (self.step - s_last) / (now - t_last), u_count / (now - t_last)
+                    t_last, s_last, u_count = now, self.step, 0
+                    self._log(losses, sps, ups)
+                    bar.set_postfix(sps=f"{sps:.0f}", success=f"{self._success():.0%}",
+                                    ret=f"{np.mean(self.recent_return) if self.recent_return else 0:.1f}")
+                if self.step % cfg.checkpoint_every == 0:
+                    self.save()
+                bar.update(1)
+        except NonFiniteLossError as exc:
+            last = ckpt.newest(self.run_dir)
+            print(f"\ntraining stopped at step {self.step}: {exc}. The last good checkpoint is "
+                  f"{last if last else '(none yet)'}; lower the learning rates or check the reward scale, "
+                  "then --resume.", file=sys.stderr)
+            return EXIT_NAN
+        finally:
+            bar.close()
+            self.writer.flush()
+        self.save()
+        write_text_atomic(self.run_dir / "curve.json", json.dumps(self.curve, indent=1))
+        return 0
+
+    def _success(self) -> float:
+        return float(np.mean(self.recent_success)) if self.recent_success else 0.0
+
+    def _end_episode(self, success: bool, ret: float, length: int) -> None:
+        self.episode += 1
+        self.recent_success.append(float(success))
+        self.recent_return.append(ret)
+        self.writer.add_scalar("charts/episodic_return", ret, self.step)
+        self.writer.add_scalar("charts/episodic_length", length, self.step)
+        self.writer.add_scalar("charts/success", float(success), self.step)
+
+    def _log(self, losses: dict[str, float], sps: float, ups: float) -> None:
+        for k, v in losses.items():
+            self.writer.add_scalar(k, v, self.step)
+        self.writer.add_scalar("charts/success_rate_20", self._success(), self.step)
+        self.writer.add_scalar("perf/env_steps_per_s", sps, self.step)
+        self.writer.add_scalar("perf/updates_per_s", ups, self.step)
+        self.curve.append({"step": self.step, "success_rate_20": self._success(),
+                           "return_20": float(np.mean(self.recent_return)) if self.recent_return else 0.0})
+
+
+def train(cfg: TrainConfig, sac: Optional[SACConfig] = None, run_dir: str | Path = "logs/run",
+          resume: bool = False) -> int:
+    """Train one option; see `Trainer`."""
+    return Trainer(cfg, sac or SACConfig(seed=cfg.seed), run_dir, resume).train()

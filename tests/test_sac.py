@@ -1,0 +1,285 @@
+"""Tests of hrl.sac: hand-computed SAC losses, polyak, replay buffer, log-prob, NaN guard, learning, checkpoints."""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import io
+import json
+import math
+
+import numpy as np
+import pytest
+import torch
+from torch.distributions import Normal
+
+from hrl.sac import (
+    Actor,
+    EnsembleQ,
+    NonFiniteLossError,
+    ReplayBatch,
+    ReplayBuffer,
+    SACAgent,
+    SACConfig,
+    polyak_update,
+)
+
+OBS, ACT = 6, 3
+
+
+@pytest.fixture(autouse=True)
+def one_torch_thread():
+    """Tiny nets run fastest on one thread (and a busy 2-core box makes 2 threads 10x slower); restore after."""
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(n)
+
+
+def tiny_cfg(**kw) -> SACConfig:
+    base = dict(hidden=(32, 32), batch_size=8, buffer_size=64, learning_starts=0, normalize_obs=False, torch_threads=0)
+    base.update(kw)
+    return SACConfig(**base)
+
+
+def make_batch(b: int = 4, seed: int = 0, **flags: list[float]) -> ReplayBatch:
+    g = torch.Generator().manual_seed(seed)
+    return ReplayBatch(
+        obs=torch.randn(b, OBS, generator=g),
+        actions=torch.rand(b, ACT, generator=g) * 2 - 1,
+        rewards=torch.randn(b, generator=g),
+        next_obs=torch.randn(b, OBS, generator=g),
+        terminated=torch.tensor(flags.get("terminated", [0.0] * b)),
+        truncated=torch.tensor(flags.get("truncated", [0.0] * b)),
+    )
+
+
+def plain_q(qf: EnsembleQ, obs: torch.Tensor, act: torch.Tensor) -> list[torch.Tensor]:
+    """Each critic member as an ordinary MLP from the stacked weights: [(B,), (B,)]."""
+    x = torch.cat([obs, act], -1)
+    out = []
+    for k in range(qf.n):
+        h = x
+        for i, (w, b) in enumerate(zip(qf.weights, qf.biases)):
+            h = h @ w[k] + b[k]
+            h = torch.relu(h) if i < len(qf.weights) - 1 else h
+        out.append(h[:, 0])
+    return out
+
+
+def plain_sample(actor: Actor, obs: torch.Tensor, eps: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """tanh-Gaussian action and log-density with torch.distributions and the textbook correction, in float64."""
+    mean, log_std = (t.double() for t in actor(obs))
+    u = mean + log_std.exp() * eps.double()
+    a = torch.tanh(u)
+    logp = Normal(mean, log_std.exp()).log_prob(u).sum(-1) - torch.log(1 - a.pow(2)).sum(-1)
+    return a, logp
+
+
+# (a) critic target and losses by hand ------------------------------------------------------------
+def test_update_losses_match_hand_computation():
+    cfg = tiny_cfg(init_alpha=0.3, gamma=0.9, reward_scale=2.0)
+    agent = SACAgent(OBS, ACT, cfg)
+    with torch.no_grad():  # make the target critics differ from the online ones
+        for p in agent.qf_target.parameters():
+            p.add_(0.05 * torch.randn(p.shape, generator=torch.Generator().manual_seed(1)))
+    batch = make_batch(4, terminated=[0, 1, 0, 1], truncated=[0, 0, 1, 1])
+    g = torch.Generator().manual_seed(0)
+    g.set_state(agent.generator.get_state())  # update() draws eps for s' first, then for s
+    eps_next, eps = torch.randn(4, ACT, generator=g), torch.randn(4, ACT, generator=g)
+    with torch.no_grad():
+        alpha = 0.3
+        a_next, logp_next = plain_sample(agent.actor, batch.next_obs, eps_next)
+        qt1, qt2 = plain_q(agent.qf_target, batch.next_obs, a_next.float())
+        y = 2.0 * batch.rewards + 0.9 * (1 - batch.terminated) * (torch.minimum(qt1, qt2) - alpha * logp_next.float())
+        q1, q2 = plain_q(agent.qf, batch.obs, batch.actions)
+        a_pi, logp = plain_sample(agent.actor, batch.obs, eps)
+        qp1, qp2 = plain_q(agent.qf, batch.obs, a_pi.float())
+        expected = {
+            "losses/qf1": float(0.5 * ((q1 - y) ** 2).mean()),
+            "losses/qf2": float(0.5 * ((q2 - y) ** 2).mean()),
+            "losses/actor": float((alpha * logp.float() - torch.minimum(qp1, qp2)).mean()),
+            "losses/alpha": float(-(math.log(alpha) * (logp + (-ACT))).mean()),
+            "charts/alpha": alpha,
+            "charts/q_mean": float(torch.stack([q1, q2]).mean()),
+            "charts/entropy": float(-logp.mean()),
+        }
+        # termination: no bootstrap at all; truncation alone: bootstraps like a plain step.
+        assert torch.allclose(y[1], 2.0 * batch.rewards[1]) and torch.allclose(y[3], 2.0 * batch.rewards[3])
+        assert not torch.allclose(y[2], 2.0 * batch.rewards[2])
+    info = agent.update(batch)
+    assert set(info) == set(expected)
+    for k, v in expected.items():
+        assert info[k] == pytest.approx(v, rel=1e-4, abs=1e-5), k
+
+
+def test_terminated_ignores_next_state_and_truncated_bootstraps():
+    agent = SACAgent(OBS, ACT, tiny_cfg())
+    one = make_batch(1, terminated=[1.0])
+    garbage = one._replace(next_obs=one.next_obs * 1e3 + 7.0)
+    with torch.no_grad():
+        q1, q2 = (float(q) for q in plain_q(agent.qf, one.obs, one.actions))
+    r = float(one.rewards)
+    for b in (one, garbage):
+        info = copy.deepcopy(agent).update(b)
+        assert info["losses/qf1"] == pytest.approx(0.5 * (q1 - r) ** 2, rel=1e-5)
+        assert info["losses/qf2"] == pytest.approx(0.5 * (q2 - r) ** 2, rel=1e-5)
+    plain = copy.deepcopy(agent).update(make_batch(1))
+    truncated = copy.deepcopy(agent).update(make_batch(1, truncated=[1.0]))
+    terminated = copy.deepcopy(agent).update(make_batch(1, terminated=[1.0]))
+    assert truncated["losses/qf1"] == plain["losses/qf1"]
+    assert truncated["losses/qf1"] != pytest.approx(terminated["losses/qf1"])
+
+
+# (b) polyak -----------------------------------------------------------------------------------------
+def test_polyak_update_exact():
+    online, target = EnsembleQ(OBS, ACT, (32, 32)), EnsembleQ(OBS, ACT, (32, 32))
+    tau = 0.3
+    expected = [tau * p + (1 - tau) * tp for p, tp in zip(online.parameters(), target.parameters())]
+    polyak_update(online, target, tau)
+    for e, tp in zip(expected, target.parameters()):
+        assert torch.equal(tp, e)  # the same float ops in the same order: bit-exact
+
+
+def test_agent_update_applies_polyak_after_critic_step():
+    agent = SACAgent(OBS, ACT, tiny_cfg(tau=0.25))
+    before = [p.detach().clone() for p in agent.qf_target.parameters()]
+    agent.update(make_batch(8))
+    for tb, p, tp in zip(before, agent.qf.parameters(), agent.qf_target.parameters()):
+        torch.testing.assert_close(tp, 0.25 * p.detach() + 0.75 * tb, rtol=0, atol=1e-7)
+        assert not tp.requires_grad
+
+
+# (c) replay buffer ------------------------------------------------------------------------------------
+def test_buffer_wraps_and_keeps_flags_apart():
+    buf = ReplayBuffer(OBS, ACT, capacity=5)
+    for start, n in ((0, 3), (3, 4)):  # 7 transitions into 5 slots
+        ids = np.arange(start, start + n, dtype=np.float32)
+        buf.add_batch(
+            np.repeat(ids[:, None], OBS, 1), np.zeros((n, ACT)), ids, np.repeat(ids[:, None], OBS, 1) + 0.5,
+            terminated=ids % 2 == 0, truncated=ids % 3 == 0,
+        )  # fmt: skip
+    assert (len(buf), buf.pos) == (5, 2)
+    np.testing.assert_array_equal(buf.rewards, [5, 6, 2, 3, 4])  # 5 and 6 overwrote 0 and 1
+    np.testing.assert_array_equal(buf.terminated, [False, True, True, False, True])
+    np.testing.assert_array_equal(buf.truncated, [False, True, False, True, False])
+    batch = buf.sample(16, np.random.default_rng(0))
+    assert batch.obs.shape == (16, OBS) and batch.next_obs.shape == (16, OBS) and batch.actions.shape == (16, ACT)
+    for t in (batch.rewards, batch.terminated, batch.truncated):
+        assert t.shape == (16,)
+    assert all(t.dtype == torch.float32 for t in batch)
+    torch.testing.assert_close(batch.next_obs[:, 0], batch.rewards + 0.5)  # rows stay aligned
+    torch.testing.assert_close(batch.terminated, (batch.rewards % 2 == 0).float())
+    torch.testing.assert_close(batch.truncated, (batch.rewards % 3 == 0).float())
+
+    other = ReplayBuffer(OBS, ACT, capacity=5)
+    other.load_state_dict(buf.state_dict())
+    assert (len(other), other.pos) == (5, 2)
+    np.testing.assert_array_equal(other.obs, buf.obs)
+    other.add(np.ones(OBS), np.ones(ACT), 9.0, np.ones(OBS), True, False)
+    assert other.rewards[2] == 9.0 and other.terminated[2] and not other.truncated[2]
+    with pytest.raises(ValueError, match="capacity"):
+        ReplayBuffer(OBS, ACT, capacity=6).load_state_dict(buf.state_dict())
+
+
+# (d) tanh-Gaussian log-prob --------------------------------------------------------------------------
+def test_actor_log_prob_matches_independent_density():
+    actor = Actor(OBS, ACT, (32, 32))
+    obs = torch.randn(64, OBS, generator=torch.Generator().manual_seed(3)) * 3
+    a, logp = actor.sample(obs, torch.Generator().manual_seed(4))
+    eps = torch.randn(64, ACT, generator=torch.Generator().manual_seed(4))
+    a_ref, logp_ref = plain_sample(actor, obs, eps)
+    torch.testing.assert_close(a.double(), a_ref, rtol=0, atol=1e-6)
+    torch.testing.assert_close(logp.double(), logp_ref, rtol=1e-4, atol=1e-4)
+    mean, log_std = actor(obs)
+    assert float(log_std.min()) >= -5.0 and float(log_std.max()) <= 2.0
+    torch.testing.assert_close(actor.deterministic(obs), torch.tanh(mean))
+
+
+# (e) NaN guard ---------------------------------------------------------------------------------------
+def test_nan_reward_raises_before_any_step():
+    agent = SACAgent(OBS, ACT, tiny_cfg())
+    batch = make_batch(4)
+    batch.rewards[2] = float("nan")
+    before = copy.deepcopy(agent.state_dict())
+    with pytest.raises(NonFiniteLossError, match="losses/qf1"):
+        agent.update(batch)
+    after = agent.state_dict()
+    for name in ("actor", "qf", "qf_target"):
+        for k, v in before[name].items():
+            assert torch.equal(v, after[name][k]), (name, k)
+    assert after["num_updates"] == 0 and torch.equal(before["log_alpha"], after["log_alpha"])
+
+
+# (f) learning ----------------------------------------------------------------------------------------
+def test_sac_learns_one_step_toy_problem():
+    """Bandit-like 1-step task: reward = -||a - a*||^2, every transition terminal."""
+    cfg = tiny_cfg(batch_size=64, buffer_size=5000, actor_lr=1e-2, critic_lr=1e-2, alpha_lr=3e-3, init_alpha=0.1)
+    agent, buf, rng = SACAgent(4, 2, cfg), ReplayBuffer(4, 2, cfg.buffer_size), np.random.default_rng(0)
+    target = np.array([0.6, -0.4], dtype=np.float32)
+    probe = rng.normal(size=(256, 4)).astype(np.float32)
+
+    def score() -> float:  # mean reward of the deterministic policy
+        return float(-((agent.act(probe, deterministic=True) - target) ** 2).sum(1).mean())
+
+    start = score()
+    for step in range(300):
+        obs = rng.normal(size=(8, 4)).astype(np.float32)
+        act = agent.random_act(8, rng) if step < 20 else agent.act(obs)
+        rew = -((act - target) ** 2).sum(1)
+        buf.add_batch(obs, act, rew, obs, terminated=np.ones(8, bool), truncated=np.zeros(8, bool))
+        agent.update(buf.sample(cfg.batch_size, rng))
+    end = score()
+    assert end > -0.03 and end - start > 0.2, (start, end)  # seen: -0.77 -> -0.003 (seeds 0-2: <= -0.38 -> > -0.007)
+
+
+# (g) checkpoints, acting, config ------------------------------------------------------------------------
+def test_state_dict_round_trip_gives_identical_actions_and_updates():
+    cfg = tiny_cfg(normalize_obs=True)
+    agent = SACAgent(OBS, ACT, cfg)
+    rng = np.random.default_rng(0)
+    agent.update_obs_stats(rng.normal(2.0, 3.0, size=(100, OBS)))
+    for s in range(3):
+        agent.update(make_batch(8, seed=s))
+    f = io.BytesIO()
+    torch.save(agent.state_dict(), f)
+    f.seek(0)
+    clone = SACAgent.from_state_dict(torch.load(f))  # default weights_only=True must accept it
+    obs = rng.normal(size=(5, OBS)).astype(np.float32)
+    np.testing.assert_array_equal(agent.act(obs, deterministic=True), clone.act(obs, deterministic=True))
+    np.testing.assert_array_equal(agent.act(obs), clone.act(obs))  # noise generator restored too
+    assert agent.update(make_batch(8, seed=9)) == clone.update(make_batch(8, seed=9))  # optimizers restored
+
+
+def test_act_shapes_bounds_and_policy_fn():
+    agent = SACAgent(OBS, ACT, tiny_cfg())
+    obs = np.random.default_rng(0).normal(size=(7, OBS)) * 100
+    a = agent.act(obs)
+    assert a.shape == (7, ACT) and a.dtype == np.float32 and np.all(np.abs(a) <= 1)
+    assert agent.act(obs[0]).shape == (ACT,)
+    pi = agent.policy_fn()
+    np.testing.assert_array_equal(pi(obs[0]), pi(obs[0]))  # deterministic by default
+    np.testing.assert_allclose(pi(obs[0]), agent.act(obs[:1], deterministic=True)[0])
+
+
+def test_config_round_trips_and_rejects_unknown_keys(tmp_path):
+    cfg = SACConfig(hidden=(64, 64), updates_per_step=0.5, target_entropy=-4.0)
+    assert SACConfig.from_dict(cfg.to_dict()) == cfg
+    path = tmp_path / "sac.json"
+    cfg.save(path)
+    assert SACConfig.load(path) == cfg and json.loads(path.read_text())["hidden"] == [64, 64]
+    with pytest.raises(ValueError, match="bogus"):
+        SACConfig.from_dict({"gamma": 0.9, "bogus": 1})
+    with pytest.raises(ValueError, match="tau"):
+        SACConfig(tau=0.0)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        cfg.gamma = 0.5  # type: ignore[misc]
+
+
+@pytest.mark.parametrize("utd, every, expected", [(1.0, 1, 10), (0.5, 1, 5), (2.0, 1, 20), (0.5, 4, 4), (2.0, 5, 20)])
+def test_updates_due_schedule(utd: float, every: int, expected: int):
+    cfg = SACConfig(learning_starts=100, updates_per_step=utd, update_every=every)
+    per_step = [cfg.updates_due(s - 1, s) for s in range(1, 111)]
+    assert sum(per_step[:100]) == 0 and sum(per_step) == expected
+    assert all(n == 0 for s, n in zip(range(1, 111), per_step) if (s - 100) % every)  # only at chunk ends
+    assert cfg.updates_due(0, 110) == expected  # vector envs may jump several steps
