@@ -43,6 +43,10 @@ GRASP: dict[str, GraspSpec] = {
 #: 0.15 m the bottom of the tallest held object (milk, 12.5 cm below its grasp point) clears the
 #: bin floor, and a released object drops a few centimetres into its quarter of the bin.
 RELEASE_HEIGHT: float = 0.15
+#: Horizontal distance (m) from the robot's base axis beyond which P_place is pulled toward the robot.
+MAX_REACH_XY: float = 0.74
+#: How far inside its bin quarter's edges (m) a pulled P_place stays.
+RELEASE_MARGIN: float = 0.03
 
 
 def grasp_point(obj: str, body_pos: np.ndarray, body_rot: np.ndarray) -> np.ndarray:
@@ -64,6 +68,21 @@ def grasp_yaw(obj: str, object_yaw: float, obj_xy: np.ndarray, bin_xy: np.ndarra
     return 0.0 if margin[1] < margin[0] else float(np.pi / 2)
 
 
-def release_point(bin_center: np.ndarray, bin_base_z: float) -> np.ndarray:
-    """P_place (3,) in m: RELEASE_HEIGHT above the centre of the target bin quarter."""
-    return np.array([bin_center[0], bin_center[1], bin_base_z + RELEASE_HEIGHT])
+def release_point(lo: np.ndarray, hi: np.ndarray, base_xy: np.ndarray, bin_base_z: float) -> np.ndarray:
+    """P_place (3,) in m: RELEASE_HEIGHT above the target bin quarter [lo, hi] (x, y), near its centre.
+
+    The centre is used where the Panda can reach it with the gripper pointing down. The can's
+    quarter is centred 0.86 m from the robot's base axis, beyond that reach (about 0.80 m at the
+    release height), so a centre further than MAX_REACH_XY from `base_xy` is pulled toward the base,
+    as far as RELEASE_MARGIN inside the quarter's edges allows.
+    """
+    lo, hi, base_xy = (np.asarray(v, dtype=np.float64) for v in (lo, hi, base_xy))
+    c = (lo + hi) / 2
+    d = c - base_xy
+    dist = float(np.linalg.norm(d))
+    if dist > MAX_REACH_XY:
+        u = d / dist
+        # largest pull t along -u that keeps c - t u inside [lo + margin, hi - margin]
+        room = np.where(u > 0, c - (lo + RELEASE_MARGIN), (hi - RELEASE_MARGIN) - c) / np.maximum(np.abs(u), 1e-9)
+        c = c - u * min(dist - MAX_REACH_XY, float(room.min()))
+    return np.array([c[0], c[1], bin_base_z + RELEASE_HEIGHT])

@@ -99,6 +99,7 @@ class PickPlaceEnv(gym.Env):
         self._arm_act_idx = np.asarray(robot._ref_arm_joint_actuator_indexes)
         self._finger_act_idx = np.asarray(robot._ref_joint_gripper_actuator_indexes["right"])
         self._bin_base_z = float(rs.bin2_pos[2])
+        self._base_xy = np.array(self.data.xpos[self.model.body(robot.robot_model.root_body).id][:2])
         #: Centre (x, y) of the left bin and the inner half-extents of a bin (m), from the arena.
         self.bin1_xy = np.asarray(rs.bin1_pos[:2], dtype=np.float64)
         self.bin_half = np.asarray(rs.bin_size[:2], dtype=np.float64) / 2
@@ -109,7 +110,9 @@ class PickPlaceEnv(gym.Env):
         self.target_bin: int = int(rs.object_id)
         self._obj_body = rs.obj_body_id[rs.objects[rs.object_id].name]
         self._obj_model = rs.objects[rs.object_id]
-        self.p_place = objs.release_point(rs.target_bin_placements[rs.object_id][:2], self._bin_base_z)
+        centre = rs.target_bin_placements[rs.object_id][:2]
+        quarter = np.asarray(rs.bin_size[:2], dtype=np.float64) / 4
+        self.p_place = objs.release_point(centre - quarter, centre + quarter, self._base_xy, self._bin_base_z)
 
     # ------------------------------------------------------------------ state
     def p_pick(self) -> np.ndarray:

@@ -19,6 +19,10 @@ GRASP_ACTION: np.ndarray = np.array([0, 0, 0, 0, 0, 0, 0, 0.5], dtype=np.float32
 OPEN: float = -1.0
 
 
+#: Damping (1/kg) added to the inverse operational-space inertia: caps it at about 1/LAMBDA_DAMPING kg.
+LAMBDA_DAMPING: float = 0.02
+
+
 @dataclass(frozen=True)
 class PDGains:
     """Operational-space PD gains: stiffness (1/s^2) and damping ratio, as robosuite's OSC uses them."""
@@ -75,7 +79,8 @@ def pd_action(
     full_m = np.zeros((nv, nv))
     mujoco.mj_fullM(model, full_m, data.qM)
     m_inv = np.linalg.inv(full_m[np.ix_(dof, dof)])
-    lam = np.linalg.pinv(jac @ m_inv @ jac.T, rcond=1e-4)  # (6, 6) operational-space inertia
+    # (6, 6) operational-space inertia, damped so that it stays bounded near singular (stretched) poses
+    lam = np.linalg.inv(jac @ m_inv @ jac.T + LAMBDA_DAMPING * np.eye(6))
     qdot = data.qvel[dof]
     twist = jac @ qdot
     xmat = data.site_xmat[refs.site_id].reshape(3, 3)

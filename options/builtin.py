@@ -124,3 +124,17 @@ class ReleaseOption(Option):
 
     def termination(self, obs: np.ndarray, info: Mapping[str, Any]) -> Optional[Reason]:
         return Reason.SUCCESS if info.get("object_placed") else None
+
+
+def release_outside_episode(env: Any, budget: int = 40) -> bool:
+    """Run the release on the unwrapped env without episode bookkeeping (after a place episode ended).
+
+    Returns whether robosuite's success check held within `budget` steps (the object in its bin).
+    """
+    opt = ReleaseOption(budget)
+    opt.start(env)
+    for _ in range(budget):
+        env.advance(env.check_action(opt.act(env.observe())))
+        if env.object_placed():
+            return True
+    return False

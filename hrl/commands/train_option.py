@@ -9,7 +9,6 @@ counters, RNG state). A NaN loss stops the run and keeps the last good checkpoin
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 
 NAME = "train-option"
@@ -57,10 +56,8 @@ def resolve(args: argparse.Namespace):
         train_d["place_with_object"] = False
     sac_d.setdefault("seed", args.seed)
     tc = TrainConfig.from_dict(train_d)
-    sc = SACConfig.from_dict(sac_d)
-    if sc.buffer_size > 2 * tc.steps:
-        sc = dataclasses.replace(sc, buffer_size=max(tc.steps, sc.batch_size))
-    return tc, sc
+    # The replay buffer is preallocated at buffer_size but only the pages it fills cost memory.
+    return tc, SACConfig.from_dict(sac_d)
 
 
 def main(args: argparse.Namespace) -> int:

@@ -20,7 +20,7 @@ EVAL_SEED_OFFSET = 10**9
 def evaluate_policy(env: Any, option: str, policy: Callable[[np.ndarray], np.ndarray], episodes: int,
                     seed: int, desc: str = "eval") -> dict[str, Any]:
     """Run `episodes` episodes (seeds seed, seed+1, ...) of `policy` on `env` and tally the outcomes."""
-    from options import ReleaseOption, run_option
+    from options.builtin import release_outside_episode
 
     success = placed = dropped = 0
     steps: list[int] = []
@@ -40,11 +40,7 @@ def evaluate_policy(env: Any, option: str, policy: Callable[[np.ndarray], np.nda
                 dropped += lost
                 if terminated and not lost:
                     # Eq. 21 met with the object in hand: open the gripper and let it fall into the bin
-                    base = env.unwrapped
-                    base._needs_reset = False  # the release continues the finished episode
-                    r = run_option(env, ReleaseOption(), obs, info)
-                    sim_steps += r.steps
-                placed += bool(env.unwrapped.object_placed())
+                    placed += release_outside_episode(env.unwrapped)
             bar.update(1)
             bar.set_postfix(success=f"{success / (i + 1):.0%}")
     wall = time.perf_counter() - t0

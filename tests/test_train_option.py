@@ -1,0 +1,102 @@
+"""Real (tiny) SAC option training: checkpoint, TensorBoard, config, resume, mismatch errors, eval JSON."""
+
+import json
+from pathlib import Path
+
+import pytest
+import torch
+
+from hrl.cli import main as hrl_main
+from hrl.train import checkpoint as ckpt
+
+TINY = {"sac": {"learning_starts": 50, "batch_size": 16, "hidden": [16, 16], "torch_threads": 1},
+        "train": {"checkpoint_every": 100, "log_every": 50}}
+
+
+@pytest.fixture()
+def tiny_config(tmp_path):
+    p = tmp_path / "tiny.json"
+    p.write_text(json.dumps(TINY))
+    return p
+
+
+def test_training_writes_checkpoint_events_config_and_resumes(tmp_path, tiny_config):
+    run = tmp_path / "run"
+    assert hrl_main(["train-option", "reach", "--steps", "200", "--run-dir", str(run), "--config", str(tiny_config)]) == 0
+    assert (run / "config.json").is_file()
+    cfg = json.loads((run / "config.json").read_text())
+    assert cfg["train"]["steps"] == 200 and cfg["sac"]["hidden"] == [16, 16]
+    assert list(run.glob("events.out.tfevents.*"))
+    assert ckpt.newest(run).name == "ckpt_000000200.pt"
+    # an interrupted run (here: one that stopped at 200 of 350) resumes and ends at the requested total
+    assert hrl_main(["train-option", "reach", "--steps", "350", "--run-dir", str(run), "--config", str(tiny_config),
+                     "--resume"]) == 0
+    state = ckpt.load(ckpt.newest(run))
+    assert state["step"] == 350
+    assert state["buffer"]["size"] == 350  # the replay buffer came along
+    assert state["obs_layout"]["s_ee"] == [0, 7]
+    assert len(ckpt.checkpoints(run)) <= 2
+
+
+def test_mismatched_checkpoint_fails_with_both_sizes(tmp_path, tiny_config):
+    run = tmp_path / "run"
+    assert hrl_main(["train-option", "reach", "--steps", "100", "--run-dir", str(run), "--config", str(tiny_config)]) == 0
+    state = torch.load(ckpt.newest(run), weights_only=False)
+    state["agent"]["dims"] = (40, 8)
+    bad = tmp_path / "bad.pt"
+    torch.save(state, bad)
+    with pytest.raises(ValueError, match="observation size 40 and action size 8.*env has observation size 52"):
+        ckpt.load(bad)
+    assert hrl_main(["eval-option", "reach", "--checkpoint", str(bad), "--episodes", "1"]) == 2
+
+
+def test_eval_json_has_the_documented_keys(tmp_path, tiny_config):
+    run = tmp_path / "run"
+    assert hrl_main(["train-option", "reach", "--steps", "60", "--run-dir", str(run), "--config", str(tiny_config)]) == 0
+    out = tmp_path / "eval.json"
+    assert hrl_main(["eval-option", "reach", "--checkpoint", str(ckpt.newest(run)), "--episodes", "1",
+                     "--seed", "3", "--json", str(out)]) == 0
+    res = json.loads(out.read_text())
+    assert {"option", "episodes", "seed", "success_rate", "mean_steps", "steps_per_s"} <= set(res)
+    assert res["option"] == "reach" and res["episodes"] == 1 and res["seed"] == 3
+    assert 0.0 <= res["success_rate"] <= 1.0 and res["mean_steps"] > 0
+
+
+def test_place_eval_reports_object_placed(tmp_path):
+    out = tmp_path / "eval.json"
+    assert hrl_main(["eval-option", "place", "--checkpoint", "scripted", "--episodes", "2", "--object", "can",
+                     "--json", str(out)]) == 0
+    res = json.loads(out.read_text())
+    assert {"object_placed_rate", "dropped_rate"} <= set(res) and res["option"] == "place"
+
+
+def test_nan_loss_stops_and_keeps_last_good_checkpoint(tmp_path, tiny_config, monkeypatch):
+    from hrl.sac import agent as agent_mod
+    from hrl.train import sac_trainer
+
+    run = tmp_path / "run"
+    real = agent_mod.SACAgent.update
+    calls = {"n": 0}
+
+    def poisoned(self, batch):
+        calls["n"] += 1
+        if calls["n"] > 100:  # after the first checkpoint at step 100
+            batch = batch._replace(rewards=batch.rewards * float("nan"))
+        return real(self, batch)
+
+    monkeypatch.setattr(agent_mod.SACAgent, "update", poisoned)
+    code = hrl_main(["train-option", "reach", "--steps", "400", "--run-dir", str(run), "--config", str(tiny_config)])
+    assert code == sac_trainer.EXIT_NAN
+    good = ckpt.newest(run)
+    assert good is not None and ckpt.load(good)["step"] <= 200
+    for p in run.iterdir():
+        assert not p.name.endswith(".tmp")
+
+
+def test_bad_option_and_config_are_clear_errors(tmp_path, capsys):
+    assert hrl_main(["train-option", "fly", "--steps", "10", "--run-dir", str(tmp_path / "r")]) == 2
+    assert "choose one of reach, place" in capsys.readouterr().err
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"sac": {"gama": 0.9}}))
+    assert hrl_main(["train-option", "reach", "--config", str(bad), "--run-dir", str(tmp_path / "r")]) == 2
+    assert "unknown SACConfig keys ['gama']" in capsys.readouterr().err
