@@ -72,3 +72,15 @@ def test_grasp_yaw_turns_hand_parallel_to_nearest_wall():
     assert grasp_yaw("can", 1.0, np.array([0.18, 0.0]), np.zeros(2), half) == pytest.approx(np.pi / 2)
     # the cereal box fixes it: its narrow side is the body's y axis
     assert grasp_yaw("cereal", 0.3, np.zeros(2), np.zeros(2), half) == pytest.approx(0.3 + np.pi / 2)
+
+
+def test_release_point_is_the_centre_when_reachable_and_pulled_in_otherwise():
+    from envs.objects import MAX_REACH_XY, RELEASE_HEIGHT, RELEASE_MARGIN, release_point
+
+    base = np.array([-0.5, -0.1])
+    lo, hi = np.array([-0.095, 0.035]), np.array([0.1, 0.28])  # a quarter 0.57 m away: unchanged
+    np.testing.assert_allclose(release_point(lo, hi, base, 0.8), [0.0025, 0.1575, 0.8 + RELEASE_HEIGHT])
+    lo, hi = np.array([0.1, 0.28]), np.array([0.295, 0.525])  # the can's quarter, centre 0.86 m away
+    p = release_point(lo, hi, base, 0.8)
+    assert np.linalg.norm(p[:2] - base) < 0.86 and np.linalg.norm(p[:2] - base) >= MAX_REACH_XY
+    assert np.all(p[:2] >= lo + RELEASE_MARGIN - 1e-9) and np.all(p[:2] <= hi - RELEASE_MARGIN + 1e-9)
