@@ -12,14 +12,33 @@ from envs.scene import CONTROL_FREQ, HORIZON, TORQUE_SCALE
 
 __all__ = [
     "ACT_DIM", "CONTROL_FREQ", "GRASP", "HORIZON", "OBJECTS", "OBS_DIM", "OBS_LAYOUT",
-    "PickPlaceEnv", "RELEASE_HEIGHT", "TASKS", "TORQUE_SCALE", "make",
+    "PickPlaceEnv", "RELEASE_HEIGHT", "TASKS", "TORQUE_SCALE", "make", "make_vec", "validate",
 ]
+
+
+def make_vec(task: str, *, num_envs: int, seed: Optional[int] = None, object: Optional[str] = None,
+             **overrides: Any) -> Any:
+    """`num_envs` envs in worker processes; see `envs.vector.make_vec`."""
+    from envs.vector import make_vec as _make_vec
+
+    return _make_vec(task, num_envs=num_envs, seed=seed, object=object, **overrides)
 
 _OVERRIDES = tuple(
     name
     for name, p in inspect.signature(PickPlaceEnv.__init__).parameters.items()
     if p.kind is p.KEYWORD_ONLY and name not in ("seed", "object")
 )
+
+
+def validate(task: str, object: Optional[str], overrides: dict[str, Any]) -> None:
+    """Raise ValueError for an unknown task, object or override, naming the valid choices."""
+    if task not in TASKS:
+        raise ValueError(f"unknown task {task!r}; choose one of {', '.join(TASKS)}")
+    if object is not None and object not in OBJECTS:
+        raise ValueError(f"unknown object {object!r}; choose one of {', '.join(OBJECTS)} (or None for random)")
+    bad = sorted(set(overrides) - set(_OVERRIDES))
+    if bad:
+        raise ValueError(f"unknown override(s) {', '.join(bad)}; valid overrides: {', '.join(_OVERRIDES)}")
 
 
 def make(task: str, *, seed: Optional[int] = None, object: Optional[str] = None, **overrides: Any) -> PickPlaceEnv:
@@ -34,11 +53,5 @@ def make(task: str, *, seed: Optional[int] = None, object: Optional[str] = None,
     Raises:
         ValueError: an unknown task, object or override, naming the valid choices.
     """
-    if task not in TASKS:
-        raise ValueError(f"unknown task {task!r}; choose one of {', '.join(TASKS)}")
-    if object is not None and object not in OBJECTS:
-        raise ValueError(f"unknown object {object!r}; choose one of {', '.join(OBJECTS)} (or None for random)")
-    bad = sorted(set(overrides) - set(_OVERRIDES))
-    if bad:
-        raise ValueError(f"unknown override(s) {', '.join(bad)}; valid overrides: {', '.join(_OVERRIDES)}")
+    validate(task, object, overrides)
     return PickPlaceEnv(task, seed=seed, object=object, **overrides)

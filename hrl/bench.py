@@ -1,0 +1,127 @@
+"""Benchmarks measured as ratios to plain robosuite stepping taken in the same run (machines are noisy)."""
+
+from __future__ import annotations
+
+import time
+from typing import Any, Callable
+
+import mujoco
+import numpy as np
+
+
+def _rate(fn: Callable[[], None], n: int) -> float:
+    """Calls per second of `fn` over `n` calls."""
+    t0 = time.perf_counter()
+    for _ in range(n):
+        fn()
+    return n / (time.perf_counter() - t0)
+
+
+def _stepper(env: Any, rng: np.random.Generator, full: bool) -> Callable[[], None]:
+    """Random-action stepping: `full` through env.step (obs, reward, info), else the raw advance."""
+    state = {"t": 0}
+
+    def step() -> None:
+        a = rng.uniform(-1, 1, 8).astype(np.float32)
+        if full:
+            _, _, term, trunc, _ = env.step(a)
+            if term or trunc:
+                env.reset()
+        else:
+            env.advance(a)
+            state["t"] += 1
+            if state["t"] % 300 == 0:
+                env.robosuite.reset() if env._fast is None else env.reset()
+
+    return step
+
+
+def bench_sim(steps: int = 1500, vec_sizes: tuple[int, ...] = (1, 2, 4), seed: int = 0) -> dict[str, Any]:
+    """Control steps/s of: robosuite (reference), our env, the physics limit, and vector envs."""
+    import envs
+
+    rng = np.random.default_rng(seed)
+    plain = envs.make("reach", seed=seed, fast=False)
+    plain.reset(seed=seed)
+    fast = envs.make("reach", seed=seed)
+    fast.reset(seed=seed)
+    out: dict[str, Any] = {}
+    # interleave the measurements so that background load hits them alike
+    ref, ours, raw = [], [], []
+    m, d = fast.model, fast.data
+    nsub = int(round(fast.robosuite.control_timestep / m.opt.timestep))
+    for _ in range(3):
+        ref.append(_rate(_stepper(plain, rng, full=False), steps // 3))
+        ours.append(_rate(_stepper(fast, rng, full=True), steps // 3))
+        fast.reset(seed=seed)
+        raw.append(_rate(lambda: mujoco.mj_step(m, d, nsub), steps // 3))
+    fast.reset(seed=seed)
+    out["robosuite_steps_per_s"] = float(np.median(ref))
+    out["fast_env_steps_per_s"] = float(np.median(ours))
+    out["physics_limit_steps_per_s"] = float(np.median(raw))
+    out["fast_env_ratio"] = out["fast_env_steps_per_s"] / out["robosuite_steps_per_s"]
+    out["physics_limit_ratio"] = out["physics_limit_steps_per_s"] / out["robosuite_steps_per_s"]
+    out["fast_env_fraction_of_physics_limit"] = out["fast_env_steps_per_s"] / out["physics_limit_steps_per_s"]
+    resets = []
+    for i in range(50):
+        t0 = time.perf_counter()
+        fast.reset(seed=i)
+        resets.append(time.perf_counter() - t0)
+    out["reset_ms_median"] = float(np.median(resets) * 1e3)
+    plain.close()
+    fast.close()
+    vec: dict[str, float] = {}
+    for n in vec_sizes:
+        v = envs.make_vec("reach", num_envs=n, seed=seed)
+        v.reset(seed=seed)
+        acts = rng.uniform(-1, 1, (64, n, 8)).astype(np.float32)
+        for a in acts[:8]:
+            v.step(a)  # warm up
+        k = max(steps // (2 * n), 64)
+        t0 = time.perf_counter()
+        for i in range(k):
+            v.step(acts[i % 64])
+        vec[str(n)] = n * k / (time.perf_counter() - t0)
+        v.close()
+    out["vec_steps_per_s"] = vec
+    base = vec[str(vec_sizes[0])] / vec_sizes[0]
+    out["vec_scaling_efficiency"] = {k: s / (int(k) * base) for k, s in vec.items()}
+    out["vec_ratio"] = {k: s / out["robosuite_steps_per_s"] for k, s in vec.items()}
+    return out
+
+
+def bench_train(steps: int = 3000, seed: int = 0) -> dict[str, Any]:
+    """Reference robosuite stepping, our env, SAC updates/s and end-to-end training steps/s, in one run."""
+    import tempfile
+
+    import envs
+    from hrl.sac import ReplayBuffer, SACAgent, SACConfig
+    from hrl.train.config import TrainConfig
+    from hrl.train.sac_trainer import Trainer
+
+    rng = np.random.default_rng(seed)
+    plain = envs.make("reach", seed=seed, fast=False)
+    plain.reset(seed=seed)
+    ref = _rate(_stepper(plain, rng, full=False), 600)
+    fast = envs.make("reach", seed=seed)
+    fast.reset(seed=seed)
+    ours = _rate(_stepper(fast, rng, full=True), 1500)
+    sac = SACConfig(torch_threads=1, learning_starts=1000)
+    agent = SACAgent(52, 8, sac)
+    buf = ReplayBuffer(52, 8, 10_000)
+    x = rng.normal(size=(5000, 52)).astype(np.float32)
+    buf.add_batch(x, rng.uniform(-1, 1, (5000, 8)), rng.normal(size=5000), x, np.zeros(5000), np.zeros(5000))
+    ups = _rate(lambda: agent.update(buf.sample(sac.batch_size, rng)), 200)
+    with tempfile.TemporaryDirectory() as tmp:
+        cfg = TrainConfig(steps=steps, checkpoint_every=10**9, log_every=500)
+        tr = Trainer(cfg, SACConfig(torch_threads=1, learning_starts=1000, updates_per_step=0.5, update_every=2), tmp)
+        t0 = time.perf_counter()
+        tr.train()
+        e2e = steps / (time.perf_counter() - t0)
+    return {
+        "robosuite_steps_per_s": ref,
+        "env_steps_per_s": ours, "env_ratio": ours / ref,
+        "sac_updates_per_s": ups, "sac_updates_ratio": ups / ref,
+        "train_steps_per_s": e2e, "train_ratio": e2e / ref,
+        "train_config": "updates_per_step=0.5, batch 256, 256x256, 1 torch thread, 1000 random warm-up steps",
+    }

@@ -1,0 +1,41 @@
+"""Benchmarks, each reported as a ratio to plain robosuite stepping measured in the same run.
+
+  sim    robosuite env.step (reference), our fast env, the physics limit (raw mj_step), vector envs
+  train  reference, our env, SAC updates/s, end-to-end SAC training steps/s
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from hrl.atomic import write_text_atomic
+
+NAME = "bench"
+HELP = "benchmark simulation or training speed as ratios to plain robosuite (same run)"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("what", choices=("sim", "train"), help="which benchmark")
+    p.add_argument("--steps", type=int, default=None, help="control steps per measurement")
+    p.add_argument("--json", default=None, metavar="FILE", help="also write the figures as JSON")
+
+
+def main(args: argparse.Namespace) -> int:
+    from hrl.bench import bench_sim, bench_train
+
+    if args.what == "sim":
+        res = bench_sim(**({"steps": args.steps} if args.steps else {}))
+    else:
+        res = bench_train(**({"steps": args.steps} if args.steps else {}))
+    for k, v in res.items():
+        if isinstance(v, dict):
+            print(f"{k:>38}: " + "  ".join(f"N={n}: {x:.2f}" for n, x in v.items()))
+        elif isinstance(v, float):
+            print(f"{k:>38}: {v:.2f}")
+        else:
+            print(f"{k:>38}: {v}")
+    if args.json:
+        write_text_atomic(args.json, json.dumps(res, indent=2) + "\n")
+        print(f"wrote {args.json}")
+    return 0

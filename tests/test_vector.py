@@ -1,0 +1,77 @@
+"""Vector envs: same episodes as single envs, final observations, worker crashes, the rsl-rl adapter."""
+
+import os
+import signal
+import time
+
+import numpy as np
+import pytest
+import torch
+
+import envs
+from envs.rsl_adapter import RslVecEnv
+from envs.vector import WorkerDiedError
+
+
+@pytest.fixture(scope="module")
+def vec2():
+    v = envs.make_vec("reach", num_envs=2, seed=0, horizon=40)
+    yield v
+    v.close()
+
+
+def test_vec_matches_single_envs_and_reports_final_obs(vec2):
+    singles = [envs.make("reach", seed=i, horizon=40) for i in range(2)]
+    obs, _ = vec2.reset(seed=100)
+    for i, e in enumerate(singles):
+        o, _ = e.reset(seed=100 + i)  # gymnasium seeds sub-env i with seed + i
+        np.testing.assert_array_equal(obs[i], o)
+    rng = np.random.default_rng(0)
+    saw_final = False
+    for t in range(45):  # crosses the 40-step horizon: truncation and autoreset
+        a = rng.uniform(-1, 1, (2, 8)).astype(np.float32)
+        obs, rew, term, trunc, info = vec2.step(a)
+        for i, e in enumerate(singles):
+            o, r, te, tr, _ = e.step(a[i])
+            assert (te, tr) == (bool(term[i]), bool(trunc[i]))
+            assert r == pytest.approx(rew[i])
+            if te or tr:
+                saw_final = True
+                assert info["_final_obs"][i]
+                np.testing.assert_array_equal(info["final_obs"][i], o)  # the real last observation
+                o, _ = e.reset()
+            np.testing.assert_array_equal(obs[i], o)
+    assert saw_final
+
+
+def test_rsl_adapter_meets_the_vecenv_contract(vec2):
+    env = RslVecEnv(vec2, max_episode_length=40)
+    td = env.get_observations()
+    assert td["policy"].shape == (2, 52) and td["policy"].dtype == torch.float32
+    assert env.num_envs == 2 and env.num_actions == 8
+    saw_timeout = False
+    for _ in range(41):
+        td, rew, dones, extras = env.step(torch.zeros(2, 8))
+        assert rew.shape == (2,) and dones.shape == (2,) and rew.dtype == torch.float32
+        assert extras["time_outs"].shape == (2,)
+        assert torch.all(extras["time_outs"] <= dones)  # a time-out is one kind of done
+        saw_timeout |= bool(extras["time_outs"].any())
+    assert saw_timeout  # zero torque never meets Eq. 20, so the 40-step horizon ends the episodes
+    assert torch.all(env.episode_length_buf <= 40)
+
+
+def test_killed_worker_is_a_clear_error():
+    v = envs.make_vec("reach", num_envs=2, seed=0)
+    v.reset(seed=0)
+    os.kill(v.processes[1].pid, signal.SIGKILL)
+    time.sleep(0.5)
+    with pytest.raises(WorkerDiedError, match="worker 1 .* exit code -9"):
+        v.step(np.zeros((2, 8), dtype=np.float32))
+    v.close()
+
+
+def test_make_vec_rejects_bad_arguments_before_starting_workers():
+    with pytest.raises(ValueError, match="unknown task"):
+        envs.make_vec("fly", num_envs=2)
+    with pytest.raises(ValueError, match="num_envs"):
+        envs.make_vec("reach", num_envs=0)
