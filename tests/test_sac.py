@@ -131,6 +131,15 @@ def test_terminated_ignores_next_state_and_truncated_bootstraps():
     assert truncated["losses/qf1"] != pytest.approx(terminated["losses/qf1"])
 
 
+def test_policy_delay_steps_actor_every_other_update():
+    agent = SACAgent(OBS, ACT, tiny_cfg(policy_delay=2))
+    snap = lambda: [p.detach().clone() for p in agent.actor.parameters()]  # noqa: E731
+    for i, moves in enumerate([True, False, True]):
+        before = snap()
+        agent.update(make_batch(8, seed=i))
+        assert any(not torch.equal(a, b) for a, b in zip(before, snap())) == moves, i
+
+
 # (b) polyak -----------------------------------------------------------------------------------------
 def test_polyak_update_exact():
     online, target = EnsembleQ(OBS, ACT, (32, 32)), EnsembleQ(OBS, ACT, (32, 32))
@@ -191,7 +200,8 @@ def test_actor_log_prob_matches_independent_density():
     a_ref, logp_ref = plain_sample(actor, obs, eps)
     torch.testing.assert_close(a.double(), a_ref, rtol=0, atol=1e-6)
     torch.testing.assert_close(logp.double(), logp_ref, rtol=1e-4, atol=1e-4)
-    mean, log_std = actor(obs)
+    with torch.no_grad():
+        mean, log_std = actor(obs)
     assert float(log_std.min()) >= -5.0 and float(log_std.max()) <= 2.0
     torch.testing.assert_close(actor.deterministic(obs), torch.tanh(mean))
 
@@ -249,6 +259,18 @@ def test_state_dict_round_trip_gives_identical_actions_and_updates():
     np.testing.assert_array_equal(agent.act(obs, deterministic=True), clone.act(obs, deterministic=True))
     np.testing.assert_array_equal(agent.act(obs), clone.act(obs))  # noise generator restored too
     assert agent.update(make_batch(8, seed=9)) == clone.update(make_batch(8, seed=9))  # optimizers restored
+
+
+def test_obs_normalizer_matches_numpy_statistics():
+    agent = SACAgent(OBS, ACT, tiny_cfg(normalize_obs=True))
+    data = np.random.default_rng(1).normal(3.0, 2.0, size=(300, OBS)).astype(np.float32)
+    for chunk in np.split(data, [7, 100, 101]):
+        agent.update_obs_stats(chunk)
+    np.testing.assert_allclose(agent.obs_rms.mean.numpy(), data.mean(0, dtype=np.float64), rtol=1e-10)
+    np.testing.assert_allclose(agent.obs_rms.var.numpy(), data.var(0, dtype=np.float64), rtol=1e-10)
+    z = agent.normalize(torch.as_tensor(data, dtype=torch.float32)).numpy()
+    np.testing.assert_allclose(z.mean(0), 0.0, atol=1e-5)
+    np.testing.assert_allclose(z.std(0), 1.0, atol=1e-4)
 
 
 def test_act_shapes_bounds_and_policy_fn():

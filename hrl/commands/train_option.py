@@ -30,6 +30,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--success-bonus", type=float, default=None,
                    help="reward added on the step that meets Eq. 20/21 (default 0: the paper's reward)")
     p.add_argument("--object", default=None, help="fix the object (default: random per episode)")
+    p.add_argument("--num-envs", type=int, default=None, help="envs stepped in parallel worker processes (default 1)")
 
 
 def resolve(args: argparse.Namespace):
@@ -49,7 +50,8 @@ def resolve(args: argparse.Namespace):
     train_d["option"] = args.option
     train_d["seed"] = args.seed
     for key, val in (("steps", args.steps), ("reach_checkpoint", args.reach_checkpoint),
-                     ("success_bonus", args.success_bonus), ("object", args.object)):
+                     ("success_bonus", args.success_bonus), ("object", args.object),
+                     ("num_envs", args.num_envs)):
         if val is not None:
             train_d[key] = val
     if args.without_object:

@@ -128,7 +128,7 @@ class SACAgent:
         total = qf_loss + (actor_loss + alpha_loss if step_policy else 0.0)
         for opt in (self.critic_opt, self.actor_opt, self.alpha_opt):
             opt.zero_grad(set_to_none=True)
-        total.backward()
+        total.backward()  # grads of Eq. 5 (critics) and Eq. 8 (actor, reparameterized); each loss its own params
         self.critic_opt.step()
         if step_policy:
             self.actor_opt.step()

@@ -33,14 +33,16 @@ class TrainConfig:
     """place only: the trained reach policy that produces start states (Algorithm 1); None uses the scripted reacher."""
     place_with_object: bool = True
     """place only: train while holding the object (the test condition); False is the paper's variant."""
+    num_envs: int = 1
+    """Envs stepped together; more than 1 runs them in worker processes (`envs.make_vec`)."""
     log_every: int = 1_000
     """Env steps between TensorBoard scalar writes."""
 
     def __post_init__(self) -> None:
         if self.option not in OPTIONS:
             raise ValueError(f"unknown option {self.option!r}; choose one of {', '.join(OPTIONS)}")
-        if self.steps < 1 or self.checkpoint_every < 1 or self.keep_checkpoints < 1:
-            raise ValueError("steps, checkpoint_every and keep_checkpoints must be >= 1")
+        if min(self.steps, self.checkpoint_every, self.keep_checkpoints, self.num_envs) < 1:
+            raise ValueError("steps, checkpoint_every, keep_checkpoints and num_envs must be >= 1")
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

@@ -21,23 +21,52 @@ from hrl.train.config import TrainConfig
 EXIT_NAN = 3
 
 
+class ReachThenGrasp:
+    """Picklable place-task start-state producer (Algorithm 1): a trained reach policy, then the grasp.
+
+    The policy is loaded lazily, so the producer can be sent to vector-env worker processes.
+    """
+
+    def __init__(self, reach_checkpoint: Optional[str], grasp: bool = True) -> None:
+        self.reach_checkpoint, self.grasp = reach_checkpoint, grasp
+        self._policy: Any = None
+
+    def __call__(self, env: Any) -> bool:
+        from envs.start_states import run_grasp, run_reach
+
+        if self.reach_checkpoint is not None and self._policy is None:
+            self._policy = ckpt.load_policy(self.reach_checkpoint)
+        reached = run_reach(env, self._policy)  # None: the scripted reacher
+        return reached and (run_grasp(env) if self.grasp else True)
+
+
+def option_env_kwargs(cfg: TrainConfig) -> dict[str, Any]:
+    """Arguments of `envs.make` for the env an option trains on (task reach, or place per Algorithm 1)."""
+    kw: dict[str, Any] = {"seed": cfg.seed, "object": cfg.object}
+    if cfg.option == "place":
+        kw.update(start_state=ReachThenGrasp(cfg.reach_checkpoint, grasp=cfg.place_with_object),
+                  require_held=cfg.place_with_object)
+    return kw
+
+
 def make_option_env(cfg: TrainConfig) -> Any:
-    """The env an option trains on: task reach, or task place with Algorithm 1's start states."""
+    """A single env for `cfg.option` (see `option_env_kwargs`)."""
     import envs
 
-    if cfg.option == "reach":
-        return envs.make("reach", seed=cfg.seed, object=cfg.object)
-    from envs.start_states import policy_reach_grasp, run_reach, scripted_reach_grasp
+    return envs.make(cfg.option, **option_env_kwargs(cfg))
 
-    if cfg.reach_checkpoint is None:
-        producer = scripted_reach_grasp
-    else:
-        producer = policy_reach_grasp(ckpt.load_policy(cfg.reach_checkpoint))
-    if not cfg.place_with_object:  # the paper's variant: place from the reached state, no grasp
-        reach_policy = None if cfg.reach_checkpoint is None else ckpt.load_policy(cfg.reach_checkpoint)
-        producer = lambda env: run_reach(env, reach_policy)  # noqa: E731
-    return envs.make("place", seed=cfg.seed, object=cfg.object, start_state=producer,
-                     require_held=cfg.place_with_object)
+
+def make_option_vec(cfg: TrainConfig, num_envs: int) -> Any:
+    """`num_envs` envs for `cfg.option`: in this process for 1, in worker processes for more."""
+    import gymnasium as gym
+
+    import envs
+
+    if num_envs == 1:
+        kw = option_env_kwargs(cfg)
+        return gym.vector.SyncVectorEnv([lambda: envs.make(cfg.option, **kw)],
+                                        autoreset_mode=gym.vector.AutoresetMode.SAME_STEP)
+    return envs.make_vec(cfg.option, num_envs=num_envs, **option_env_kwargs(cfg))
 
 
 def episode_seed(cfg: TrainConfig, episode: int) -> int:
@@ -52,9 +81,9 @@ class Trainer:
         self.cfg, self.sac = cfg, sac
         self.run_dir = Path(run_dir)
         self.run_dir.mkdir(parents=True, exist_ok=True)
-        self.env = make_option_env(cfg)
-        obs_dim = self.env.observation_space.shape[0]
-        act_dim = self.env.action_space.shape[0]
+        self.env = make_option_vec(cfg, cfg.num_envs)
+        obs_dim = self.env.single_observation_space.shape[0]
+        act_dim = self.env.single_action_space.shape[0]
         self.agent = SACAgent(obs_dim, act_dim, sac)
         self.buffer = ReplayBuffer(obs_dim, act_dim, sac.buffer_size)
         self.rng = np.random.default_rng(cfg.seed)
@@ -110,44 +139,46 @@ class Trainer:
     # ------------------------------------------------------------------ loop
     def train(self) -> int:
         """Run until cfg.steps env steps; returns 0, or EXIT_NAN after a non-finite loss."""
-        cfg, sac = self.cfg, self.sac
+        cfg, sac, n = self.cfg, self.sac, self.cfg.num_envs
         obs, _ = self.env.reset(seed=episode_seed(cfg, self.episode))
-        ep_ret, ep_len = 0.0, 0
+        ep_ret, ep_len = np.zeros(n), np.zeros(n, dtype=int)
         t_last, s_last, u_count = time.perf_counter(), self.step, 0
         bar = progress(total=cfg.steps, desc=f"train {cfg.option}", unit="step", initial=self.step)
         try:
             while self.step < cfg.steps:
                 if self.step < sac.learning_starts:
-                    action = self.agent.random_act(1, self.rng)[0]
+                    actions = self.agent.random_act(n, self.rng)
                 else:
-                    action = self.agent.act(obs)
-                next_obs, reward, terminated, truncated, info = self.env.step(action)
-                if terminated:
-                    reward += cfg.success_bonus
-                self.buffer.add(obs, action, reward, next_obs, terminated, truncated)
-                self.agent.update_obs_stats(obs[None])
+                    actions = self.agent.act(obs)
+                next_obs, reward, terminated, truncated, info = self.env.step(actions)
+                reward = reward + cfg.success_bonus * terminated
+                done = terminated | truncated
+                real_next = next_obs.copy()  # the true last observation of episodes that ended
+                if done.any():
+                    real_next[done] = np.stack(info["final_obs"][done])
+                self.buffer.add_batch(obs, actions, reward, real_next, terminated, truncated)
+                self.agent.update_obs_stats(obs)
                 ep_ret += reward
                 ep_len += 1
-                prev, self.step = self.step, self.step + 1
+                for i in np.flatnonzero(done):
+                    self._end_episode(bool(terminated[i]), float(ep_ret[i]), int(ep_len[i]))
+                    ep_ret[i], ep_len[i] = 0.0, 0
+                prev, self.step = self.step, self.step + n
                 obs = next_obs
-                if terminated or truncated:
-                    self._end_episode(terminated, ep_ret, ep_len)
-                    obs, _ = self.env.reset(seed=episode_seed(cfg, self.episode))
-                    ep_ret, ep_len = 0.0, 0
                 losses: dict[str, float] = {}
                 for _ in range(sac.updates_due(prev, self.step)):
                     losses = self.agent.update(self.buffer.sample(sac.batch_size, self.rng))
                     u_count += 1
-                if self.step % cfg.log_every == 0:
+                if self.step // cfg.log_every != prev // cfg.log_every:
                     now = time.perf_counter()
                     sps, ups = (self.step - s_last) / (now - t_last), u_count / (now - t_last)
                     t_last, s_last, u_count = now, self.step, 0
                     self._log(losses, sps, ups)
                     bar.set_postfix(sps=f"{sps:.0f}", success=f"{self._success():.0%}",
                                     ret=f"{np.mean(self.recent_return) if self.recent_return else 0:.1f}")
-                if self.step % cfg.checkpoint_every == 0:
+                if self.step // cfg.checkpoint_every != prev // cfg.checkpoint_every:
                     self.save()
-                bar.update(1)
+                bar.update(n)
         except NonFiniteLossError as exc:
             last = ckpt.newest(self.run_dir)
             print(f"\ntraining stopped at step {self.step}: {exc}. The last good checkpoint is "
@@ -159,6 +190,7 @@ class Trainer:
             self.writer.flush()
         self.save()
         write_text_atomic(self.run_dir / "curve.json", json.dumps(self.curve, indent=1))
+        self.env.close()
         return 0
 
     def _success(self) -> float:
