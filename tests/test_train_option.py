@@ -36,6 +36,13 @@ def test_training_writes_checkpoint_events_config_and_resumes(tmp_path, tiny_con
     assert state["buffer"]["size"] == 350  # the replay buffer came along
     assert state["obs_layout"]["s_ee"] == [0, 7]
     assert len(ckpt.checkpoints(run)) <= 2
+    # the run ends with a small policy export that acts like the full checkpoint
+    import numpy as np
+
+    full, small = ckpt.load_policy(ckpt.newest(run)), ckpt.load_policy(run / "policy.pt")
+    obs = np.random.default_rng(0).normal(size=52).astype(np.float32)
+    np.testing.assert_array_equal(full(obs), small(obs))
+    assert (run / "policy.pt").stat().st_size < ckpt.newest(run).stat().st_size / 5
 
 
 def test_mismatched_checkpoint_fails_with_both_sizes(tmp_path, tiny_config):

@@ -22,7 +22,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--episodes", type=int, default=20, help="number of episodes (default 20)")
     p.add_argument("--seed", type=int, default=0, help="seed of the first episode; episode i uses seed+i (default 0)")
     p.add_argument("--object", default=None, help="fix the object: milk, bread, cereal or can (default: random)")
-    p.add_argument("--scripted", action="store_true", help="use the scripted reach and place controllers instead of trained policies")
+    p.add_argument("--scripted", action="store_true",
+                   help="use the scripted reach and place controllers instead of trained policies")
+    p.add_argument("--reach-checkpoint", default=None, metavar="PATH",
+                   help="reach policy (default: the shipped hrl/assets/reach.pt)")
+    p.add_argument("--place-checkpoint", default=None, metavar="PATH",
+                   help="place policy (default: the shipped hrl/assets/place.pt)")
     p.add_argument("--json", default=None, metavar="FILE", help="also write the results as JSON to FILE")
 
 
@@ -33,21 +38,19 @@ def main(args: argparse.Namespace) -> int:
         raise UserError(f"unknown manager {args.manager!r}; choose one of {', '.join(MANAGERS)}")
     if args.episodes < 1:
         raise UserError("--episodes must be at least 1")
-    if not args.scripted:
-        raise UserError(
-            "no trained reach/place checkpoints ship yet; run with --scripted to use the scripted "
-            "controllers, or train the options with `hrl train-option reach` and `hrl train-option place`"
-        )
+    from hrl.defaults import load_options, resolve_checkpoint
 
+    reach_ck = resolve_checkpoint("reach", args.reach_checkpoint, args.scripted)
+    place_ck = resolve_checkpoint("place", args.place_checkpoint, args.scripted)
     import envs
     from hrl.episode import run_episode
     from hrl.managers import FixedManager
     from hrl.metrics import format_table, summarize
     from hrl.progress import progress
-    from hrl.stack import build_options
 
     env = envs.make("pick_place", seed=args.seed, object=args.object)
-    options = build_options()
+    options = load_options(reach_ck, place_ck)
+    print(f"options: reach={reach_ck or 'scripted'}, place={place_ck or 'scripted'}")
     manager = FixedManager(len(options))
     results = []
     t0 = time.perf_counter()

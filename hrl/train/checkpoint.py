@@ -54,7 +54,10 @@ def load(path: str | Path) -> dict[str, Any]:
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"checkpoint {path} does not exist")
-    state = torch.load(path, map_location="cpu", weights_only=False)
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=False)
+    except Exception as exc:  # a truncated or foreign file
+        raise ValueError(f"{path} is not a readable hrl checkpoint ({type(exc).__name__}: {exc})") from exc
     if not isinstance(state, dict) or "agent" not in state:
         raise ValueError(f"{path} is not an hrl option checkpoint (no 'agent' entry)")
     obs_dim, act_dim = state["agent"]["dims"]
@@ -68,9 +71,31 @@ def load(path: str | Path) -> dict[str, Any]:
     return state
 
 
-def load_policy(path: str | Path, deterministic: bool = True) -> Callable[[np.ndarray], np.ndarray]:
-    """A policy callable obs (52,) -> action (8,) from an option checkpoint."""
-    from hrl.sac import SACAgent
+#: Entries of the agent state that acting needs; a policy export keeps only these.
+_POLICY_KEYS = ("config", "dims", "actor", "obs_rms")
 
-    agent = SACAgent.from_state_dict(load(path)["agent"])
+
+def export_policy(src: str | Path, dst: str | Path) -> Path:
+    """Write the acting part of a training checkpoint (actor, obs normalizer, config): ~0.3 MB."""
+    state = load(src)
+    small = {
+        "kind": "policy",
+        "agent": {k: state["agent"][k] for k in _POLICY_KEYS},
+        "obs_layout": state.get("obs_layout"),
+        "train_config": state.get("train_config"),
+        "step": state.get("step"),
+        "source": Path(src).name,
+    }
+    return save(dst, small)
+
+
+def load_policy(path: str | Path, deterministic: bool = True) -> Callable[[np.ndarray], np.ndarray]:
+    """A policy callable obs (52,) -> action (8,) from a training checkpoint or a policy export."""
+    from hrl.sac import SACAgent, SACConfig
+
+    a = load(path)["agent"]
+    cfg = SACConfig.from_dict(dict(a["config"], device="cpu", torch_threads=0))
+    agent = SACAgent(*a["dims"], cfg)
+    agent.actor.load_state_dict(a["actor"])
+    agent.obs_rms.load_state_dict(a["obs_rms"])
     return agent.policy_fn(deterministic=deterministic)

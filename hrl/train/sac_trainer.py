@@ -188,7 +188,8 @@ class Trainer:
         finally:
             bar.close()
             self.writer.flush()
-        self.save()
+        final = self.save()
+        ckpt.export_policy(final, self.run_dir / "policy.pt")
         write_text_atomic(self.run_dir / "curve.json", json.dumps(self.curve, indent=1))
         self.env.close()
         return 0

@@ -1,0 +1,38 @@
+"""Shipped default checkpoints (hrl/assets/) and how a command resolves the policies it runs."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Optional
+
+ASSETS = Path(__file__).resolve().parent / "assets"
+#: The trained option policies that `hrl run` uses when no checkpoint is given.
+SHIPPED = {"reach": ASSETS / "reach.pt", "place": ASSETS / "place.pt"}
+
+
+def resolve_checkpoint(option: str, given: Optional[str], scripted: bool) -> Optional[Path]:
+    """The checkpoint to run for `option`: the given one, else the shipped one; None means scripted.
+
+    Raises FileNotFoundError with what to do when there is neither and `scripted` is False.
+    """
+    if scripted:
+        return None
+    if given is not None:
+        p = Path(given)
+        if not p.is_file():
+            raise FileNotFoundError(f"--{option}-checkpoint {given} does not exist")
+        return p
+    if SHIPPED[option].is_file():
+        return SHIPPED[option]
+    raise FileNotFoundError(
+        f"no {option} checkpoint given and none shipped ({SHIPPED[option].name} is not in hrl/assets); "
+        f"train one with `hrl train-option {option}` and pass --{option}-checkpoint, or run with --scripted"
+    )
+
+
+def load_options(reach: Optional[Path], place: Optional[Path]) -> Any:
+    """The option list (reach, grasp, place, release) with these checkpoints (None: scripted)."""
+    from hrl.stack import build_options
+    from hrl.train.checkpoint import load_policy
+
+    return build_options(None if reach is None else load_policy(reach), None if place is None else load_policy(place))

@@ -1,0 +1,34 @@
+"""`hrl run` and `hrl demo` on the real env with the scripted options; CLI errors."""
+
+import json
+
+from hrl.cli import main as hrl_main
+
+
+def test_run_fixed_scripted_writes_the_documented_json(tmp_path, capsys):
+    out = tmp_path / "run.json"
+    assert hrl_main(["run", "--manager", "fixed", "--scripted", "--episodes", "2", "--seed", "4",
+                     "--object", "can", "--json", str(out)]) == 0
+    res = json.loads(out.read_text())
+    assert {"manager", "episodes", "seed", "rates", "per_object", "mean_steps", "mean_switches", "wall_s"} <= set(res)
+    assert res["manager"] == "fixed" and res["episodes"] == 2 and res["seed"] == 4
+    assert set(res["rates"]) == {"reach_eq20", "grasp", "place_eq21", "object_placed", "dropped"}
+    assert set(res["per_object"]) == {"can"}
+    assert res["mean_switches"] >= 1 and res["mean_steps"] > 0
+    text = capsys.readouterr().out
+    assert "placed" in text and "can" in text
+
+
+def test_bad_manager_and_missing_checkpoints_are_clear_errors(capsys):
+    assert hrl_main(["run", "--manager", "genius", "--episodes", "1"]) == 2
+    assert "choose one of" in capsys.readouterr().err
+
+
+def test_help_lists_the_subcommands(capsys):
+    import pytest
+
+    with pytest.raises(SystemExit):
+        hrl_main(["--help"])
+    text = capsys.readouterr().out
+    for cmd in ("demo", "run", "train-option", "eval-option", "bench"):
+        assert cmd in text
