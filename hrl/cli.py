@@ -6,10 +6,10 @@ import argparse
 import sys
 from typing import Callable, Optional, Sequence
 
-from hrl.commands import bench, demo, eval_option, run, train_option
+from hrl.commands import bench, demo, eval_option, run, train_manager, train_option
 
 #: (module) each with `NAME`, `HELP`, `add_arguments(parser)` and `main(args) -> int`.
-_COMMANDS = (demo, run, train_option, eval_option, bench)
+_COMMANDS = (demo, run, train_option, eval_option, train_manager, bench)
 
 
 class UserError(Exception):

@@ -14,7 +14,7 @@ from hrl.atomic import write_text_atomic
 
 NAME = "run"
 HELP = "run episodes with a manager (fixed or learned) over the options; print and save success rates"
-MANAGERS = ("fixed",)
+MANAGERS = ("fixed", "learned")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -29,6 +29,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--place-checkpoint", default=None, metavar="PATH",
                    help="place policy (default: the shipped hrl/assets/place.pt)")
     p.add_argument("--json", default=None, metavar="FILE", help="also write the results as JSON to FILE")
+    p.add_argument("--manager-checkpoint", default=None, metavar="PATH",
+                   help="with --manager learned: a checkpoint of `hrl train-manager` (DIR/model_<iteration>.pt), "
+                        "or its run folder for the newest one")
+    p.add_argument("--perturb", action="append", default=None, metavar="KIND:P",
+                   help="perturb each episode with probability P: drop:P (the object is dropped during place) or "
+                        "miss:P (the reach stops short, so the grasp closes early); once per kind")
 
 
 def main(args: argparse.Namespace) -> int:
@@ -38,7 +44,15 @@ def main(args: argparse.Namespace) -> int:
         raise UserError(f"unknown manager {args.manager!r}; choose one of {', '.join(MANAGERS)}")
     if args.episodes < 1:
         raise UserError("--episodes must be at least 1")
+    if args.manager == "learned" and args.manager_checkpoint is None:
+        raise UserError("--manager learned needs --manager-checkpoint PATH (a model_<iteration>.pt of "
+                        "`hrl train-manager`, or its run folder)")
+    if args.manager_checkpoint is not None and args.manager != "learned":
+        raise UserError("--manager-checkpoint is only used with --manager learned")
     from hrl.defaults import load_options, resolve_checkpoint
+    from hrl.perturb import apply_perturbations, parse_perturbs
+
+    perturbations = parse_perturbs(args.perturb)  # a bad value is a ValueError that names the valid forms
 
     reach_ck = resolve_checkpoint("reach", args.reach_checkpoint, args.scripted)
     place_ck = resolve_checkpoint("place", args.place_checkpoint, args.scripted)
@@ -49,18 +63,26 @@ def main(args: argparse.Namespace) -> int:
     from hrl.progress import progress
 
     env = envs.make("pick_place", seed=args.seed, object=args.object)
-    options = load_options(reach_ck, place_ck)
-    print(f"options: reach={reach_ck or 'scripted'}, place={place_ck or 'scripted'}")
-    manager = FixedManager(len(options))
+    env, options = apply_perturbations(env, load_options(reach_ck, place_ck), perturbations, seed=args.seed)
+    print(f"options: reach={reach_ck or 'scripted'}, place={place_ck or 'scripted'}"
+          + (f"; perturb: {', '.join(map(str, perturbations))}" if perturbations else ""))
+    if args.manager == "learned":
+        from hrl.managers.learned import LearnedManager
+
+        manager = LearnedManager(args.manager_checkpoint, option_names=[o.name for o in options])
+        max_decisions = manager.max_decisions  # the limit it was trained with
+    else:
+        manager, max_decisions = FixedManager(len(options)), 16
     results = []
     t0 = time.perf_counter()
     with progress(total=args.episodes, desc=f"run --manager {args.manager}", unit="ep") as bar:
         for i in range(args.episodes):
-            results.append(run_episode(env, manager, options, seed=args.seed + i))
+            results.append(run_episode(env, manager, options, seed=args.seed + i, max_decisions=max_decisions))
             placed = sum(r.object_placed for r in results) / len(results)
             bar.set_postfix(placed=f"{placed:.0%}")
             bar.update(1)
     summary = summarize(args.manager, args.seed, results, time.perf_counter() - t0)
+    summary["perturb"] = [str(p) for p in perturbations]
     print(format_table([summary]))
     if args.json:
         write_text_atomic(args.json, json.dumps(summary, indent=2))

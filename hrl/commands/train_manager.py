@@ -11,6 +11,8 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from pathlib import Path
+from typing import Optional
 
 NAME = "train-manager"
 HELP = "train the learned manager over the options with PPO (rsl-rl); checkpoints and TensorBoard in --run-dir"
@@ -26,7 +28,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="where checkpoints, TensorBoard logs and config.json go (default logs/train-manager)")
     p.add_argument("--resume", action="store_true", help="continue from the newest checkpoint in --run-dir")
     p.add_argument("--scripted", action="store_true",
-                   help="use the scripted reach and place controllers (the default while no trained option checkpoints exist)")
+                   help="use the scripted reach and place controllers (also the fallback, with a note, for an option "
+                        "with no checkpoint given and none shipped in hrl/assets)")
+    p.add_argument("--reach-checkpoint", default=None, metavar="PATH",
+                   help="reach policy (default: the shipped hrl/assets/reach.pt, else scripted)")
+    p.add_argument("--place-checkpoint", default=None, metavar="PATH",
+                   help="place policy (default: the shipped hrl/assets/place.pt, else scripted)")
     p.add_argument("--object", default=None, help="fix the object: milk, bread, cereal or can (default: random)")
     p.add_argument("--max-decisions", type=int, default=10, help="decisions per episode before a time-out (default 10)")
     p.add_argument("--mask-invalid", action=argparse.BooleanOptionalAction, default=True,
@@ -47,13 +54,15 @@ def main(args: argparse.Namespace) -> int:
     if args.max_decisions < 1:
         raise UserError("--max-decisions must be at least 1")
     perturb = tuple(str(p) for p in parse_perturbs(args.perturb))  # a bad value is a ValueError with the valid forms
-    if not args.scripted:
-        print("train-manager: no trained reach/place option checkpoints exist yet; using the scripted controllers "
-              "(pass --scripted to say so and silence this note)", file=sys.stderr)
+    reach_ck = _option_checkpoint("reach", args.reach_checkpoint, args.scripted)
+    place_ck = _option_checkpoint("place", args.place_checkpoint, args.scripted)
+    print(f"options: reach={reach_ck or 'scripted'}, place={place_ck or 'scripted'}")
 
     cfg = TrainManagerConfig(
         iterations=args.iterations, num_envs=args.num_envs, num_steps_per_env=args.steps_per_env, seed=args.seed,
         run_dir=args.run_dir, resume=args.resume, object=args.object, perturb=perturb,
+        reach_checkpoint=None if reach_ck is None else str(reach_ck),
+        place_checkpoint=None if place_ck is None else str(place_ck),
         env=ManagerEnvConfig(max_decisions=args.max_decisions, mask_invalid=args.mask_invalid),
         num_mini_batches=min(4, args.num_envs * args.steps_per_env),
     )
@@ -62,5 +71,24 @@ def main(args: argparse.Namespace) -> int:
     print(f"trained {res.iterations} iterations in {res.run_dir} ({res.wall_s:.0f} s this call, {res.episodes} episodes)")
     print(f"training episodes placed (last 100, stochastic policy): {placed}")
     print(f"checkpoint: {res.checkpoint}")
-    print(f"evaluate:   hrl run --manager learned --manager-checkpoint {res.checkpoint} --scripted")
+    same = " ".join(
+        [f"--reach-checkpoint {reach_ck}" if reach_ck else "", f"--place-checkpoint {place_ck}" if place_ck else "",
+         "--scripted" if reach_ck is None and place_ck is None else ""]
+    ).strip()
+    print(f"evaluate:   hrl run --manager learned --manager-checkpoint {res.checkpoint} {same}".rstrip())
     return 0
+
+
+def _option_checkpoint(option: str, given: Optional[str], scripted: bool) -> Optional[Path]:
+    """The given or shipped checkpoint of `option`; None (scripted) with a note when there is neither."""
+    from hrl.defaults import resolve_checkpoint
+
+    if given is None and not scripted:
+        try:
+            return resolve_checkpoint(option, None, False)
+        except FileNotFoundError:
+            print(f"train-manager: no trained {option} checkpoint given and none shipped in hrl/assets; using the "
+                  f"scripted {option} controller (pass --scripted to say so, or --{option}-checkpoint PATH)",
+                  file=sys.stderr)
+            return None
+    return resolve_checkpoint(option, given, scripted)  # a given path that does not exist is an error
