@@ -107,3 +107,19 @@ def test_bad_option_and_config_are_clear_errors(tmp_path, capsys):
     bad.write_text(json.dumps({"sac": {"gama": 0.9}}))
     assert hrl_main(["train-option", "reach", "--config", str(bad), "--run-dir", str(tmp_path / "r")]) == 2
     assert "unknown SACConfig keys ['gama']" in capsys.readouterr().err
+
+
+def test_scripted_demonstrations_fill_the_buffer_with_successes(tmp_path):
+    from hrl.sac import SACConfig
+    from hrl.train.config import TrainConfig
+    from hrl.train.sac_trainer import Trainer
+
+    cfg = TrainConfig(option="reach", steps=10, demo_steps=200, demo_noise=0.1, success_bonus=1.0,
+                      object="can", log_every=5)
+    t = Trainer(cfg, SACConfig(learning_starts=5, batch_size=8, hidden=(8, 8), torch_threads=1), tmp_path)
+    n = len(t.buffer)
+    assert n == 200
+    term = t.buffer.terminated[:n]
+    assert term.sum() >= 2  # the scripted reacher meets Eq. 20 in ~60 steps
+    # the success bonus lands exactly on the terminating transitions
+    assert (t.buffer.rewards[:n][term] > 0.5).all() and (t.buffer.rewards[:n][~term] < 0).all()

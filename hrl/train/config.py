@@ -33,6 +33,12 @@ class TrainConfig:
     """place only: the trained reach policy that produces start states (Algorithm 1); None uses the scripted reacher."""
     place_with_object: bool = True
     """place only: train while holding the object (the test condition); False is the paper's variant."""
+    demo_steps: int = 0
+    """Env steps of the scripted controller (`options.ScriptedReach` / `ScriptedPlace`), with action
+    noise, put into the replay buffer before learning starts (learning from demonstrations). 0 = none:
+    the warm-up is uniform random actions, as in plain SAC. The reward stays the env's."""
+    demo_noise: float = 0.3
+    """Std of the Gaussian noise added to the scripted actions of the demonstrations (before clipping)."""
     num_envs: int = 1
     """Envs stepped together; more than 1 runs them in worker processes (`envs.make_vec`)."""
     log_every: int = 1_000

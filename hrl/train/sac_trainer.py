@@ -19,6 +19,8 @@ from hrl.train.config import TrainConfig
 
 #: Exit status of a run stopped by a non-finite loss.
 EXIT_NAN = 3
+#: Demonstration episodes use seeds apart from training's and evaluation's.
+DEMO_SEED_OFFSET = 2 * 10**9
 
 
 class ReachThenGrasp:
@@ -99,6 +101,8 @@ class Trainer:
         from torch.utils.tensorboard import SummaryWriter
 
         self.writer = SummaryWriter(str(self.run_dir), purge_step=self.step if resume else None)
+        if self.step == 0 and cfg.demo_steps > 0:
+            self._collect_demos()
 
     # ------------------------------------------------------------------ checkpoints
     def state(self) -> dict[str, Any]:
@@ -135,6 +139,34 @@ class Trainer:
         self.recent_success.extend(state.get("recent_success", []))
         self.recent_return.extend(state.get("recent_return", []))
         print(f"resumed from {path.name} at step {self.step} (episode {self.episode})", file=sys.stderr)
+
+    def _collect_demos(self) -> None:
+        """Fill the buffer with noisy scripted-controller episodes (their own env, their own seeds)."""
+        from options import ScriptedPlace, ScriptedReach
+
+        cfg = self.cfg
+        env = make_option_env(cfg)
+        scripted = ScriptedReach() if cfg.option == "reach" else ScriptedPlace()
+        n, episode, successes, episodes = 0, 0, 0, 0
+        with progress(total=cfg.demo_steps, desc=f"demos {cfg.option}", unit="step") as bar:
+            while n < cfg.demo_steps:
+                obs, _ = env.reset(seed=DEMO_SEED_OFFSET + cfg.seed * 1_000_003 + episode)
+                scripted.bind(env.unwrapped)
+                episode += 1
+                done = False
+                while not done and n < cfg.demo_steps:
+                    a = scripted(obs) + self.rng.normal(0.0, cfg.demo_noise, 8)
+                    a = np.clip(a, -1.0, 1.0).astype(np.float32)
+                    next_obs, r, term, trunc, _ = env.step(a)
+                    self.buffer.add(obs, a, r + cfg.success_bonus * term, next_obs, term, trunc)
+                    self.agent.update_obs_stats(obs[None])
+                    obs, done, n = next_obs, term or trunc, n + 1
+                    successes += term
+                    bar.update(1)
+                episodes += done
+        env.close()
+        self.writer.add_scalar("charts/demo_success_rate", successes / max(episodes, 1), 0)
+        print(f"{n} demonstration steps in {episode} episodes, {successes} reached the goal", file=sys.stderr)
 
     # ------------------------------------------------------------------ loop
     def train(self) -> int:
