@@ -62,7 +62,10 @@ def plain_q(qf: EnsembleQ, obs: torch.Tensor, act: torch.Tensor) -> list[torch.T
         h = x
         for i, (w, b) in enumerate(zip(qf.weights, qf.biases)):
             h = h @ w[k] + b[k]
-            h = torch.relu(h) if i < len(qf.weights) - 1 else h
+            if i < len(qf.weights) - 1:
+                if qf.layer_norm:  # per-sample standardization over the hidden units
+                    h = (h - h.mean(-1, keepdim=True)) / torch.sqrt(h.var(-1, unbiased=False, keepdim=True) + 1e-5)
+                h = torch.relu(h)
         out.append(h[:, 0])
     return out
 

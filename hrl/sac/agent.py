@@ -30,7 +30,7 @@ class SACAgent:
         with torch.random.fork_rng(devices=[]):
             torch.manual_seed(cfg.seed)
             self.actor = Actor(obs_dim, act_dim, cfg.hidden).to(self.device)
-            self.qf = EnsembleQ(obs_dim, act_dim, cfg.hidden, n=2).to(self.device)
+            self.qf = EnsembleQ(obs_dim, act_dim, cfg.hidden, n=2, layer_norm=cfg.critic_layer_norm).to(self.device)
         self.qf_target = copy.deepcopy(self.qf).requires_grad_(False)
         self.log_alpha = torch.nn.Parameter(torch.tensor(math.log(cfg.init_alpha), device=self.device))
         self.target_entropy = float(-act_dim if cfg.target_entropy is None else cfg.target_entropy)

@@ -70,9 +70,13 @@ class EnsembleQ(nn.Module):
     the others are batched matmuls, which is faster than n separate nn.Sequential critics.
     """
 
-    def __init__(self, obs_dim: int, act_dim: int, hidden: Sequence[int], n: int = 2) -> None:
+    def __init__(self, obs_dim: int, act_dim: int, hidden: Sequence[int], n: int = 2, layer_norm: bool = False) -> None:
         super().__init__()
         self.n = n
+        #: LayerNorm (no affine) on every hidden pre-activation. It bounds how far the critic can
+        #: extrapolate to actions the data lacks; without it, SAC trained on scripted demonstrations
+        #: here drifted to Q = +60 with all rewards <= 1 (the RLPD finding, Ball et al. 2023).
+        self.layer_norm = layer_norm
         dims = [obs_dim + act_dim, *hidden, 1]
         self.weights = nn.ParameterList()
         self.biases = nn.ParameterList()
@@ -93,6 +97,8 @@ class EnsembleQ(nn.Module):
         h = x @ rearrange(ws[0], "n i o -> i (n o)")
         h = rearrange(h, "b (n o) -> n b o", n=self.n) + bs[0]
         for w, b in zip(ws[1:], bs[1:]):
+            if self.layer_norm:
+                h = F.layer_norm(h, h.shape[-1:])
             h = torch.baddbmm(b, torch.relu(h), w)
         return rearrange(h, "n b 1 -> n b")
 
