@@ -18,7 +18,9 @@ MANAGERS = ("fixed", "learned")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--manager", default="fixed", help=f"which manager chooses the options: {', '.join(MANAGERS)}")
+    p.add_argument("--manager", default="fixed",
+                   help=f"which manager chooses the options: {', '.join(MANAGERS)}, or several comma-separated "
+                        "(one table row each, same seeds)")
     p.add_argument("--episodes", type=int, default=20, help="number of episodes (default 20)")
     p.add_argument("--seed", type=int, default=0, help="seed of the first episode; episode i uses seed+i (default 0)")
     p.add_argument("--object", default=None, help="fix the object: milk, bread, cereal or can (default: random)")
@@ -40,33 +42,49 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def main(args: argparse.Namespace) -> int:
     from hrl.cli import UserError
 
-    if args.manager not in MANAGERS:
-        raise UserError(f"unknown manager {args.manager!r}; choose one of {', '.join(MANAGERS)}")
+    managers = [m.strip() for m in args.manager.split(",") if m.strip()]
+    bad = [m for m in managers if m not in MANAGERS]
+    if bad or not managers:
+        raise UserError(f"unknown manager {','.join(bad) or args.manager!r}; choose one of {', '.join(MANAGERS)} "
+                        "(or several, comma-separated, e.g. fixed,learned)")
     if args.episodes < 1:
         raise UserError("--episodes must be at least 1")
-    if args.manager == "learned" and args.manager_checkpoint is None:
+    if "learned" in managers and args.manager_checkpoint is None:
         raise UserError("--manager learned needs --manager-checkpoint PATH (a model_<iteration>.pt of "
                         "`hrl train-manager`, or its run folder)")
-    if args.manager_checkpoint is not None and args.manager != "learned":
+    if args.manager_checkpoint is not None and "learned" not in managers:
         raise UserError("--manager-checkpoint is only used with --manager learned")
-    from hrl.defaults import load_options, resolve_checkpoint
-    from hrl.perturb import apply_perturbations, parse_perturbs
+    from hrl.defaults import resolve_checkpoint
+    from hrl.metrics import format_table
+    from hrl.perturb import parse_perturbs
 
     perturbations = parse_perturbs(args.perturb)  # a bad value is a ValueError that names the valid forms
-
     reach_ck = resolve_checkpoint("reach", args.reach_checkpoint, args.scripted)
     place_ck = resolve_checkpoint("place", args.place_checkpoint, args.scripted)
+    print(f"options: reach={reach_ck or 'scripted'}, place={place_ck or 'scripted'}"
+          + (f"; perturb: {', '.join(map(str, perturbations))}" if perturbations else ""))
+    summaries = [_run(name, args, reach_ck, place_ck, perturbations) for name in managers]
+    print(format_table(summaries))
+    if args.json:
+        out = summaries[0] if len(summaries) == 1 else summaries
+        write_text_atomic(args.json, json.dumps(out, indent=2))
+        print(f"wrote {args.json}")
+    return 0
+
+
+def _run(name: str, args: argparse.Namespace, reach_ck, place_ck, perturbations) -> dict:
+    """Episodes seed, seed+1, ... with manager `name`; the same seeds (and perturbation draws) for every manager."""
     import envs
+    from hrl.defaults import load_options
     from hrl.episode import run_episode
     from hrl.managers import FixedManager
-    from hrl.metrics import format_table, summarize
+    from hrl.metrics import summarize
+    from hrl.perturb import apply_perturbations
     from hrl.progress import progress
 
     env = envs.make("pick_place", seed=args.seed, object=args.object)
     env, options = apply_perturbations(env, load_options(reach_ck, place_ck), perturbations, seed=args.seed)
-    print(f"options: reach={reach_ck or 'scripted'}, place={place_ck or 'scripted'}"
-          + (f"; perturb: {', '.join(map(str, perturbations))}" if perturbations else ""))
-    if args.manager == "learned":
+    if name == "learned":
         from hrl.managers.learned import LearnedManager
 
         manager = LearnedManager(args.manager_checkpoint, option_names=[o.name for o in options])
@@ -75,16 +93,13 @@ def main(args: argparse.Namespace) -> int:
         manager, max_decisions = FixedManager(len(options)), 16
     results = []
     t0 = time.perf_counter()
-    with progress(total=args.episodes, desc=f"run --manager {args.manager}", unit="ep") as bar:
+    with progress(total=args.episodes, desc=f"run --manager {name}", unit="ep") as bar:
         for i in range(args.episodes):
             results.append(run_episode(env, manager, options, seed=args.seed + i, max_decisions=max_decisions))
-            placed = sum(r.object_placed for r in results) / len(results)
-            bar.set_postfix(placed=f"{placed:.0%}")
+            bar.set_postfix(placed=f"{sum(r.object_placed for r in results) / len(results):.0%}")
             bar.update(1)
-    summary = summarize(args.manager, args.seed, results, time.perf_counter() - t0)
+    env.close()
+    summary = summarize(name, args.seed, results, time.perf_counter() - t0)
     summary["perturb"] = [str(p) for p in perturbations]
-    print(format_table([summary]))
-    if args.json:
-        write_text_atomic(args.json, json.dumps(summary, indent=2))
-        print(f"wrote {args.json}")
-    return 0
+    summary["options"] = {"reach": str(reach_ck or "scripted"), "place": str(place_ck or "scripted")}
+    return summary
