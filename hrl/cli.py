@@ -7,9 +7,10 @@ import sys
 from typing import Callable, Optional, Sequence
 
 from hrl.commands import bench, demo, eval_option, run, train_manager, train_option
+from hrl.commands import inspect as inspect_cmd  # keeps the stdlib name free
 
 #: (module) each with `NAME`, `HELP`, `add_arguments(parser)` and `main(args) -> int`.
-_COMMANDS = (demo, run, train_option, eval_option, train_manager, bench)
+_COMMANDS = (demo, run, train_option, eval_option, train_manager, bench, inspect_cmd)
 
 
 class UserError(Exception):

@@ -32,3 +32,17 @@ def test_help_lists_the_subcommands(capsys):
     text = capsys.readouterr().out
     for cmd in ("demo", "run", "train-option", "eval-option", "bench"):
         assert cmd in text
+
+
+def test_run_and_eval_log_one_mcap_per_episode(tmp_path):
+    from hrl.mcaplog import read_report
+
+    assert hrl_main(["run", "--scripted", "--episodes", "2", "--object", "can", "--log-mcap", str(tmp_path / "r")]) == 0
+    files = sorted((tmp_path / "r" / "fixed").glob("ep_*.mcap"))
+    assert [f.name for f in files] == ["ep_000000.mcap", "ep_000001.mcap"]
+    rep = read_report(files[1])
+    assert rep.complete and [t[0] for t in rep.timeline()][:2] == ["reach", "grasp"]
+    assert hrl_main(["eval-option", "reach", "--checkpoint", "scripted", "--episodes", "1", "--object", "can",
+                     "--log-mcap", str(tmp_path / "e")]) == 0
+    rep = read_report(tmp_path / "e" / "ep_000000.mcap")
+    assert rep.complete and rep.timeline()[0][0] == "reach" and rep.timeline()[0][3] == "success"

@@ -25,6 +25,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="place: reach policy producing the start states (default: scripted reacher)")
     p.add_argument("--object", default=None, help="fix the object (default: random per episode)")
     p.add_argument("--json", default=None, metavar="FILE", help="also write the results as JSON")
+    p.add_argument("--log-mcap", default=None, metavar="DIR", help="write each episode as DIR/ep_NNNNNN.mcap")
 
 
 def main(args: argparse.Namespace) -> int:
@@ -39,7 +40,8 @@ def main(args: argparse.Namespace) -> int:
     if args.episodes < 1:
         raise UserError("--episodes must be at least 1")
     ck = None if args.checkpoint == "scripted" else args.checkpoint
-    res = evaluate_checkpoint(args.option, ck, args.episodes, args.seed, args.reach_checkpoint, args.object)
+    res = evaluate_checkpoint(args.option, ck, args.episodes, args.seed, args.reach_checkpoint, args.object,
+                              log_mcap=args.log_mcap)
     for k, v in res.items():
         print(f"{k:>20}: {v:.4f}" if isinstance(v, float) else f"{k:>20}: {v}")
     if args.json:

@@ -34,6 +34,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--manager-checkpoint", default=None, metavar="PATH",
                    help="with --manager learned: a checkpoint of `hrl train-manager` (DIR/model_<iteration>.pt), "
                         "or its run folder for the newest one")
+    p.add_argument("--log-mcap", default=None, metavar="DIR",
+                   help="write each episode as a Foxglove MCAP file, DIR/<manager>/ep_000000.mcap (see `hrl inspect`)")
     p.add_argument("--perturb", action="append", default=None, metavar="KIND:P",
                    help="perturb each episode with probability P: drop:P (the object is dropped during place) or "
                         "miss:P (the reach stops short, so the grasp closes early); once per kind")
@@ -91,11 +93,28 @@ def _run(name: str, args: argparse.Namespace, reach_ck, place_ck, perturbations)
         max_decisions = manager.max_decisions  # the limit it was trained with
     else:
         manager, max_decisions = FixedManager(len(options)), 16
+    from pathlib import Path
+
+    from hrl.mcaplog import EpisodeLogger, episode_outcome, episode_path, file_digest
+
+    checkpoints = {"reach": file_digest(reach_ck), "place": file_digest(place_ck)}
+    if name == "learned":
+        checkpoints["manager"] = file_digest(manager.checkpoint)
     results = []
     t0 = time.perf_counter()
     with progress(total=args.episodes, desc=f"run --manager {name}", unit="ep") as bar:
         for i in range(args.episodes):
-            results.append(run_episode(env, manager, options, seed=args.seed + i, max_decisions=max_decisions))
+            seed = args.seed + i
+            if args.log_mcap:
+                meta = {"seed": seed, "manager": name, "checkpoints": checkpoints,
+                        "perturb": [str(p) for p in perturbations]}
+                with EpisodeLogger(episode_path(Path(args.log_mcap) / name, i), env, meta) as log:
+                    res = run_episode(env, manager, options, seed=seed, max_decisions=max_decisions,
+                                      on_step=log.on_step, on_option=log.on_option)
+                    log.close(episode_outcome(res))
+            else:
+                res = run_episode(env, manager, options, seed=seed, max_decisions=max_decisions)
+            results.append(res)
             bar.set_postfix(placed=f"{sum(r.object_placed for r in results) / len(results):.0%}")
             bar.update(1)
     env.close()

@@ -18,9 +18,18 @@ EVAL_SEED_OFFSET = 10**9
 
 
 def evaluate_policy(env: Any, option: str, policy: Callable[[np.ndarray], np.ndarray], episodes: int,
-                    seed: int, desc: str = "eval") -> dict[str, Any]:
-    """Run `episodes` episodes (seeds seed, seed+1, ...) of `policy` on `env` and tally the outcomes."""
+                    seed: int, desc: str = "eval", log_mcap: Optional[str | Path] = None,
+                    metadata: Optional[dict[str, Any]] = None) -> dict[str, Any]:
+    """Run `episodes` episodes (seeds seed, seed+1, ...) of `policy` on `env` and tally the outcomes.
+
+    With `log_mcap`, each episode is written to DIR/ep_NNNNNN.mcap as one option run.
+    """
+    import contextlib
+
+    from hrl.mcaplog import EpisodeLogger, episode_path
+    from options.base import Reason
     from options.builtin import release_outside_episode
+    from options.runner import OptionResult
 
     success = placed = dropped = 0
     steps: list[int] = []
@@ -28,11 +37,24 @@ def evaluate_policy(env: Any, option: str, policy: Callable[[np.ndarray], np.nda
     with progress(total=episodes, desc=desc, unit="ep") as bar:
         for i in range(episodes):
             obs, info = env.reset(seed=EVAL_SEED_OFFSET + seed + i)
-            n, terminated, truncated, lost = 0, False, False, False
-            while not (terminated or truncated):
-                obs, _, terminated, truncated, info = env.step(policy(obs))
-                n += 1
-                lost |= option == "place" and not info["object_in_hand"]
+            n, terminated, truncated, lost, ret = 0, False, False, False, 0.0
+            log = (EpisodeLogger(episode_path(log_mcap, i), env, dict(metadata or {}, seed=EVAL_SEED_OFFSET + seed + i))
+                   if log_mcap else contextlib.nullcontext())
+            with log:
+                if log_mcap:
+                    log.on_option("start", option, 0)
+                while not (terminated or truncated):
+                    action = policy(obs)
+                    obs, reward, terminated, truncated, info = env.step(action)
+                    n += 1
+                    ret += reward
+                    lost |= option == "place" and not info["object_in_hand"]
+                    if log_mcap:
+                        log.on_step(n, action, obs, reward, info)
+                if log_mcap:
+                    reason = Reason.SUCCESS if terminated else Reason.TIMEOUT
+                    log.on_option("end", OptionResult(option, reason, n, ret, obs, info, terminated, truncated), n)
+                    log.close({"success": bool(terminated), "steps": n, "return": ret})
             success += bool(terminated)
             steps.append(n)
             sim_steps += n
@@ -59,7 +81,8 @@ def evaluate_policy(env: Any, option: str, policy: Callable[[np.ndarray], np.nda
 
 
 def evaluate_checkpoint(option: str, checkpoint: Optional[str | Path], episodes: int, seed: int,
-                        reach_checkpoint: Optional[str] = None, object: Optional[str] = None) -> dict[str, Any]:
+                        reach_checkpoint: Optional[str] = None, object: Optional[str] = None,
+                        log_mcap: Optional[str] = None) -> dict[str, Any]:
     """Evaluate an option checkpoint (or the scripted controller when `checkpoint` is None)."""
     cfg = TrainConfig(option=option, seed=seed, reach_checkpoint=reach_checkpoint, object=object)
     env = make_option_env(cfg)
@@ -79,6 +102,10 @@ def evaluate_checkpoint(option: str, checkpoint: Optional[str | Path], episodes:
         policy: Callable[[np.ndarray], np.ndarray] = scripted
     else:
         policy = ckpt.load_policy(checkpoint)
-    result = evaluate_policy(env, option, policy, episodes, seed, desc=f"eval {option}")
+    from hrl.mcaplog import file_digest
+
+    meta = {"manager": f"eval-option {option}", "checkpoints": {option: file_digest(checkpoint)}}
+    result = evaluate_policy(env, option, policy, episodes, seed, desc=f"eval {option}", log_mcap=log_mcap,
+                             metadata=meta)
     result["checkpoint"] = str(checkpoint) if checkpoint else "scripted"
     return result
