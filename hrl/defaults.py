@@ -7,7 +7,7 @@ from typing import Any, Optional
 
 ASSETS = Path(__file__).resolve().parent / "assets"
 #: The trained option policies that `hrl run` uses when no checkpoint is given.
-SHIPPED = {"reach": ASSETS / "reach.pt", "place": ASSETS / "place.pt"}
+SHIPPED = {"reach": ASSETS / "reach.pt", "place": ASSETS / "place.pt", "manager": ASSETS / "manager.pt"}
 
 
 def resolve_checkpoint(option: str, given: Optional[str], scripted: bool) -> Optional[Path]:

@@ -33,7 +33,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", default=None, metavar="FILE", help="also write the results as JSON to FILE")
     p.add_argument("--manager-checkpoint", default=None, metavar="PATH",
                    help="with --manager learned: a checkpoint of `hrl train-manager` (DIR/model_<iteration>.pt), "
-                        "or its run folder for the newest one")
+                        "or its run folder for the newest one (default: the shipped hrl/assets/manager.pt)")
     p.add_argument("--log-mcap", default=None, metavar="DIR",
                    help="write each episode as a Foxglove MCAP file, DIR/<manager>/ep_000000.mcap (see `hrl inspect`)")
     p.add_argument("--perturb", action="append", default=None, metavar="KIND:P",
@@ -51,9 +51,13 @@ def main(args: argparse.Namespace) -> int:
                         "(or several, comma-separated, e.g. fixed,learned)")
     if args.episodes < 1:
         raise UserError("--episodes must be at least 1")
+    from hrl.defaults import SHIPPED
+
     if "learned" in managers and args.manager_checkpoint is None:
-        raise UserError("--manager learned needs --manager-checkpoint PATH (a model_<iteration>.pt of "
-                        "`hrl train-manager`, or its run folder)")
+        if not SHIPPED["manager"].is_file():
+            raise UserError("--manager learned needs --manager-checkpoint PATH (a model_<iteration>.pt of "
+                            "`hrl train-manager`, or its run folder); none is shipped in hrl/assets")
+        args.manager_checkpoint = str(SHIPPED["manager"])
     if args.manager_checkpoint is not None and "learned" not in managers:
         raise UserError("--manager-checkpoint is only used with --manager learned")
     from hrl.defaults import resolve_checkpoint
