@@ -9,6 +9,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping, Optional, Union
 
+from hrl.dataclass_io import from_dict
+
 
 @dataclass(frozen=True)
 class SACConfig:
@@ -105,11 +107,7 @@ class SACConfig:
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> "SACConfig":
         """Build from a (possibly partial) dict; missing keys take defaults, unknown keys raise ValueError."""
-        known = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(d) - known)
-        if unknown:
-            raise ValueError(f"unknown SACConfig keys {unknown}; known keys are {sorted(known)}")
-        return cls(**dict(d))
+        return from_dict(cls, d)
 
     @classmethod
     def load(cls, path: Union[str, Path]) -> "SACConfig":

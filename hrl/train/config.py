@@ -6,6 +6,8 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any, Mapping, Optional
 
+from hrl.dataclass_io import from_dict
+
 OPTIONS: tuple[str, ...] = ("reach", "place")
 
 
@@ -55,8 +57,5 @@ class TrainConfig:
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> "TrainConfig":
-        known = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(d) - known)
-        if unknown:
-            raise ValueError(f"unknown TrainConfig keys {unknown}; known keys are {sorted(known)}")
-        return cls(**dict(d))
+        """Build from a (possibly partial) dict; missing keys take defaults, unknown keys raise ValueError."""
+        return from_dict(cls, d)
