@@ -308,3 +308,24 @@ def test_updates_due_schedule(utd: float, every: int, expected: int):
     assert sum(per_step[:100]) == 0 and sum(per_step) == expected
     assert all(n == 0 for s, n in zip(range(1, 111), per_step) if (s - 100) % every)  # only at chunk ends
     assert cfg.updates_due(0, 110) == expected  # vector envs may jump several steps
+
+
+def test_bc_term_pulls_the_policy_toward_demonstrated_actions():
+    import numpy as np
+
+    from hrl.sac import ReplayBuffer, SACAgent, SACConfig
+
+    torch.set_num_threads(1)
+    rng = np.random.default_rng(0)
+    cfg = SACConfig(hidden=(32, 32), batch_size=64, bc_weight=10.0, learning_starts=0, torch_threads=1)
+    agent = SACAgent(4, 2, cfg)
+    obs = rng.normal(size=(256, 4)).astype(np.float32)
+    demo_act = np.tile(np.array([[0.5, -0.5]], dtype=np.float32), (256, 1))
+    buf, demos = ReplayBuffer(4, 2, 256), ReplayBuffer(4, 2, 256)
+    for b in (buf, demos):
+        b.add_batch(obs, demo_act, np.zeros(256), obs, np.zeros(256), np.zeros(256))
+    before = np.abs(agent.act(obs, deterministic=True) - demo_act).mean()
+    for _ in range(200):
+        out = agent.update(buf.sample(64, rng), demos.sample(64, rng))
+    after = np.abs(agent.act(obs, deterministic=True) - demo_act).mean()
+    assert "losses/bc" in out and after < 0.15 and after < before / 3

@@ -85,11 +85,11 @@ def test_nan_loss_stops_and_keeps_last_good_checkpoint(tmp_path, tiny_config, mo
     real = agent_mod.SACAgent.update
     calls = {"n": 0}
 
-    def poisoned(self, batch):
+    def poisoned(self, batch, demo=None):
         calls["n"] += 1
         if calls["n"] > 100:  # after the first checkpoint at step 100
             batch = batch._replace(rewards=batch.rewards * float("nan"))
-        return real(self, batch)
+        return real(self, batch, demo)
 
     monkeypatch.setattr(agent_mod.SACAgent, "update", poisoned)
     code = hrl_main(["train-option", "reach", "--steps", "400", "--run-dir", str(run), "--config", str(tiny_config)])
@@ -123,3 +123,4 @@ def test_scripted_demonstrations_fill_the_buffer_with_successes(tmp_path):
     assert term.sum() >= 2  # the scripted reacher meets Eq. 20 in ~60 steps
     # the success bonus lands exactly on the terminating transitions
     assert (t.buffer.rewards[:n][term] > 0.5).all() and (t.buffer.rewards[:n][~term] < 0).all()
+    assert len(t.demos) == 200  # kept apart too, for the behaviour-cloning term

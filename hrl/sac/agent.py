@@ -78,7 +78,7 @@ class SACAgent:
         return policy
 
     # ---------------------------------------------------------------- learning
-    def update(self, batch: ReplayBatch) -> dict[str, float]:
+    def update(self, batch: ReplayBatch, demo: Optional[ReplayBatch] = None) -> dict[str, float]:
         """One SAC gradient update on batch; returns namespaced scalars for logging.
 
         All losses come from the pre-update parameters and share one backward pass: the actor loss reads
@@ -108,6 +108,12 @@ class SACAgent:
         actions_pi, log_pi = self.actor.sample(obs, self.generator)
         min_q_pi = self.qf(obs, actions_pi, detach_params=True).min(dim=0).values
         actor_loss = (alpha * log_pi - min_q_pi).mean()
+        # Optional behaviour cloning on demonstration transitions (cfg.bc_weight; DDPGfD/TD3+BC style):
+        # the deterministic action tanh(mean) is pulled toward the demonstrated action.
+        bc_loss = torch.zeros((), device=self.device)
+        if demo is not None and cfg.bc_weight > 0:
+            bc_loss = (self.actor.deterministic(self.normalize(demo.obs)) - demo.actions).pow(2).sum(-1).mean()
+            actor_loss = actor_loss + cfg.bc_weight * bc_loss
 
         # Temperature loss: J(alpha) = mean_B [-log_alpha (log pi(a|s) + target_entropy)] (SAC-v2, SB3 form).
         if cfg.autotune:
@@ -116,7 +122,11 @@ class SACAgent:
             alpha_loss = torch.zeros((), device=self.device)
 
         names = ["losses/qf1", "losses/qf2", "losses/actor", "losses/alpha"]
-        losses = torch.stack([qf_losses[0], qf_losses[1], actor_loss, alpha_loss])
+        parts = [qf_losses[0], qf_losses[1], actor_loss, alpha_loss]
+        if demo is not None and cfg.bc_weight > 0:
+            names.append("losses/bc")
+            parts.append(bc_loss)
+        losses = torch.stack(parts)
         if not bool(torch.isfinite(losses).all()):
             bad = {n: v for n, v in zip(names, losses.tolist()) if not math.isfinite(v)}
             raise NonFiniteLossError(

@@ -38,6 +38,8 @@ class SACConfig:
     """Update-to-data ratio: gradient updates per env step; fractions (0.5) and >1 (2.0) allowed."""
     update_every: int = 1
     """Run the updates in chunks every this many env steps (updates_per_step * update_every per chunk)."""
+    bc_weight: float = 0.0
+    """Weight of a behaviour-cloning term on demonstration batches in the actor loss (0: plain SAC)."""
     critic_layer_norm: bool = True
     """LayerNorm on the critics' hidden layers (see `EnsembleQ`); keeps Q bounded with off-policy/demo data."""
     policy_delay: int = 1

@@ -88,6 +88,8 @@ class Trainer:
         act_dim = self.env.single_action_space.shape[0]
         self.agent = SACAgent(obs_dim, act_dim, sac)
         self.buffer = ReplayBuffer(obs_dim, act_dim, sac.buffer_size)
+        #: The demonstrations alone, for the behaviour-cloning term (sac.bc_weight > 0).
+        self.demos = ReplayBuffer(obs_dim, act_dim, max(cfg.demo_steps, 1))
         self.rng = np.random.default_rng(cfg.seed)
         self.step = 0
         self.episode = 0
@@ -109,6 +111,7 @@ class Trainer:
         return {
             "agent": self.agent.state_dict(),
             "buffer": self.buffer.state_dict() if self.cfg.save_buffer else None,
+            "demos": self.demos.state_dict() if self.cfg.save_buffer else None,
             "step": self.step,
             "episode": self.episode,
             "rng": self.rng.bit_generator.state,
@@ -133,6 +136,8 @@ class Trainer:
         self.agent.load_state_dict(state["agent"])
         if state.get("buffer") is not None:
             self.buffer.load_state_dict(state["buffer"])
+        if state.get("demos") is not None:
+            self.demos.load_state_dict(state["demos"])
         self.step, self.episode = int(state["step"]), int(state["episode"])
         self.rng.bit_generator.state = state["rng"]
         self.curve = list(state.get("curve", []))
@@ -159,6 +164,7 @@ class Trainer:
                     a = np.clip(a, -1.0, 1.0).astype(np.float32)
                     next_obs, r, term, trunc, _ = env.step(a)
                     self.buffer.add(obs, a, r + cfg.success_bonus * term, next_obs, term, trunc)
+                    self.demos.add(obs, a, r + cfg.success_bonus * term, next_obs, term, trunc)
                     self.agent.update_obs_stats(obs[None])
                     obs, done, n = next_obs, term or trunc, n + 1
                     successes += term
@@ -199,7 +205,8 @@ class Trainer:
                 obs = next_obs
                 losses: dict[str, float] = {}
                 for _ in range(sac.updates_due(prev, self.step)):
-                    losses = self.agent.update(self.buffer.sample(sac.batch_size, self.rng))
+                    demo = self.demos.sample(sac.batch_size, self.rng) if sac.bc_weight > 0 and len(self.demos) else None
+                    losses = self.agent.update(self.buffer.sample(sac.batch_size, self.rng), demo)
                     u_count += 1
                 if self.step // cfg.log_every != prev // cfg.log_every:
                     now = time.perf_counter()
