@@ -6,7 +6,6 @@ from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
-from envs.layout import OBS_DIM
 from envs.objects import grasp_yaw
 from envs.predicates import reach_done
 from envs.scene import HORIZON
@@ -65,13 +64,3 @@ def run_grasp(env: "PickPlaceEnv") -> bool:
 def scripted_reach_grasp(env: "PickPlaceEnv") -> bool:
     """The documented fallback producer: the scripted reacher, then the scripted grasp."""
     return run_reach(env) and run_grasp(env)
-
-
-def policy_reach_grasp(policy: Callable[[np.ndarray], np.ndarray]) -> Callable[["PickPlaceEnv"], bool]:
-    """A producer from a reach policy (obs (52,) -> action (8,)), then the scripted grasp."""
-    assert OBS_DIM == 52
-
-    def produce(env: "PickPlaceEnv") -> bool:
-        return run_reach(env, policy) and run_grasp(env)
-
-    return produce

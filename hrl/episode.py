@@ -68,14 +68,7 @@ def run_episode(
         if on_option is not None:
             on_option("start", opt.name, res.steps)
 
-        hook = None
-        if on_step is not None:
-            t0 = res.steps
-
-            def hook(i: int, a: np.ndarray, o: np.ndarray, rew: float, inf: Any, _t0: int = t0) -> None:
-                on_step(_t0 + i, a, o, rew, inf)
-
-        r = run_option(env, opt, obs, info, on_step=hook)
+        r = run_option(env, opt, obs, info, on_step=None if on_step is None else _offset(on_step, res.steps))
         res.options.append(r)
         res.steps += r.steps
         res.ret += r.ret
@@ -87,6 +80,15 @@ def run_episode(
             break
     res.object_placed = bool(base.object_placed())
     return res
+
+
+def _offset(on_step: StepHook, t0: int) -> StepHook:
+    """`on_step` with the option's step index turned into the episode's (t0 steps before the option)."""
+
+    def hook(i: int, a: np.ndarray, o: np.ndarray, rew: float, inf: Any) -> None:
+        on_step(t0 + i, a, o, rew, inf)
+
+    return hook
 
 
 def _tally(res: EpisodeResult, r: OptionResult) -> None:

@@ -1,7 +1,6 @@
 """Real (tiny) SAC option training: checkpoint, TensorBoard, config, resume, mismatch errors, eval JSON."""
 
 import json
-from pathlib import Path
 
 import pytest
 import torch
