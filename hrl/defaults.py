@@ -10,6 +10,16 @@ ASSETS = Path(__file__).resolve().parent / "assets"
 SHIPPED = {"reach": ASSETS / "reach.pt", "place": ASSETS / "place.pt", "manager": ASSETS / "manager.pt"}
 
 
+def shown(path: Optional[Path]) -> str:
+    """How a checkpoint is named in output and results: relative to the working folder, or 'scripted'."""
+    if path is None:
+        return "scripted"
+    try:
+        return str(Path(path).resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return Path(path).name
+
+
 def resolve_checkpoint(option: str, given: Optional[str], scripted: bool) -> Optional[Path]:
     """The checkpoint to run for `option`: the given one, else the shipped one; None means scripted.
 

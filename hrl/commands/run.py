@@ -67,7 +67,9 @@ def main(args: argparse.Namespace) -> int:
     perturbations = parse_perturbs(args.perturb)  # a bad value is a ValueError that names the valid forms
     reach_ck = resolve_checkpoint("reach", args.reach_checkpoint, args.scripted)
     place_ck = resolve_checkpoint("place", args.place_checkpoint, args.scripted)
-    print(f"options: reach={reach_ck or 'scripted'}, place={place_ck or 'scripted'}"
+    from hrl.defaults import shown
+
+    print(f"options: reach={shown(reach_ck)}, place={shown(place_ck)}"
           + (f"; perturb: {', '.join(map(str, perturbations))}" if perturbations else ""))
     summaries = [_run(name, args, reach_ck, place_ck, perturbations) for name in managers]
     print(format_table(summaries))
@@ -124,5 +126,7 @@ def _run(name: str, args: argparse.Namespace, reach_ck, place_ck, perturbations)
     env.close()
     summary = summarize(name, args.seed, results, time.perf_counter() - t0)
     summary["perturb"] = [str(p) for p in perturbations]
-    summary["options"] = {"reach": str(reach_ck or "scripted"), "place": str(place_ck or "scripted")}
+    from hrl.defaults import shown
+
+    summary["options"] = {"reach": shown(reach_ck), "place": shown(place_ck)}
     return summary
