@@ -37,6 +37,9 @@ def evaluate_policy(env: Any, option: str, policy: Callable[[np.ndarray], np.nda
     with progress(total=episodes, desc=desc, unit="ep") as bar:
         for i in range(episodes):
             obs, info = env.reset(seed=EVAL_SEED_OFFSET + seed + i)
+            bind = getattr(policy, "bind", None)
+            if bind is not None:  # scripted controllers read the sim of the episode they act in
+                bind(env.unwrapped)
             n, terminated, truncated, lost, ret = 0, False, False, False, 0.0
             log = (EpisodeLogger(episode_path(log_mcap, i), env, dict(metadata or {}, seed=EVAL_SEED_OFFSET + seed + i))
                    if log_mcap else contextlib.nullcontext())
@@ -89,17 +92,7 @@ def evaluate_checkpoint(option: str, checkpoint: Optional[str | Path], episodes:
     if checkpoint is None:
         from options import ScriptedPlace, ScriptedReach
 
-        scripted = ScriptedReach() if option == "reach" else ScriptedPlace()
-        base = env.unwrapped
-        orig_reset = env.reset
-
-        def reset(**kw: Any) -> Any:  # bind the scripted controller to the env each episode
-            out = orig_reset(**kw)
-            scripted.bind(base)
-            return out
-
-        env.reset = reset  # type: ignore[method-assign]
-        policy: Callable[[np.ndarray], np.ndarray] = scripted
+        policy: Callable[[np.ndarray], np.ndarray] = ScriptedReach() if option == "reach" else ScriptedPlace()
     else:
         policy = ckpt.load_policy(checkpoint)
     from hrl.mcaplog import file_digest
