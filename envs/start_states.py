@@ -39,10 +39,10 @@ def finger_width(env: "PickPlaceEnv") -> float:
 def run_reach(env: "PickPlaceEnv", policy: Callable[[np.ndarray], np.ndarray] | None = None) -> bool:
     """Drive the arm to P_pick (Eq. 20) within the horizon; scripted if `policy` is None."""
     for _ in range(HORIZON):
-        obs = env.observe()
         if reach_done(env.data.site_xpos[env.refs.site_id], env.p_pick()):
             return True
-        action = scripted_reach_action(env) if policy is None else np.asarray(policy(obs))
+        # the scripted reacher reads the sim directly; only a policy needs the Eq. 9 observation
+        action = scripted_reach_action(env) if policy is None else np.asarray(policy(env.observe()))
         env.advance(env.check_action(action))
     return reach_done(env.data.site_xpos[env.refs.site_id], env.p_pick())
 
