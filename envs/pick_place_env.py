@@ -11,10 +11,10 @@ import numpy as np
 from envs import objects as objs
 from envs.predicates import place_done, reach_done
 from envs.layout import ACT_DIM, OBS_DIM, OBS_LAYOUT, P_EE, P_PICK
-from envs.rewards import PLACE_WEIGHTS, REACH_WEIGHTS, energy_forces, reward_terms
+from envs.rewards import PLACE_WEIGHTS, REACH_WEIGHTS, energy_forces, reward_terms, yaw_term
 from envs.fast import FastStepper, fast_reset
 from envs.scene import HORIZON, TORQUE_SCALE, make_pick_place, reseed
-from envs.scripted import ArmRefs
+from envs.scripted import ArmRefs, yaw_error
 
 TASKS: tuple[str, ...] = ("pick_place", "reach", "place")
 #: Horizon of the full task: reach (300) + grasp (30) + place (300) + release (40), rounded up.
@@ -59,6 +59,7 @@ class PickPlaceEnv(gym.Env):
         require_held: bool = True,
         max_start_tries: int = 20,
         fast: bool = True,
+        yaw_weight: float = 0.0,
     ) -> None:
         self.task = task
         self.fixed_object = object
@@ -67,6 +68,11 @@ class PickPlaceEnv(gym.Env):
         self.horizon = horizon if horizon is not None else (PICK_PLACE_HORIZON if task == "pick_place" else HORIZON)
         self.torque_scale = torque_scale
         self.require_held = require_held
+        if yaw_weight < 0:
+            raise ValueError(f"yaw_weight must be >= 0 (the term is -yaw_weight * sin^2), got {yaw_weight}")
+        #: Weight of the grasp-alignment term `envs.rewards.yaw_term` while the goal is P_pick;
+        #: 0 (the default) is the paper's reward, Eq. 12-18 only.
+        self.yaw_weight = float(yaw_weight)
         self.max_start_tries = max_start_tries
         self._start_state = start_state
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(OBS_DIM,), dtype=np.float32)
@@ -124,6 +130,14 @@ class PickPlaceEnv(gym.Env):
         """The object's rotation about world z (rad): its local x axis on the horizontal plane."""
         x = self.data.xmat[self._obj_body].reshape(3, 3)[:, 0]
         return float(np.arctan2(x[1], x[0]))
+
+    def grasp_yaw(self) -> float:
+        """World yaw (rad) the fingers' closing axis should have for the grasp (`envs.objects.grasp_yaw`)."""
+        return objs.grasp_yaw(self.object_name, self.object_yaw(), self.p_pick()[:2], self.bin1_xy, self.bin_half)
+
+    def grasp_yaw_error(self) -> float:
+        """Signed yaw error (rad, in [-pi/2, pi/2)) of the fingers' closing axis from `grasp_yaw`."""
+        return yaw_error(self.data.site_xmat[self.refs.site_id], self.grasp_yaw())
 
     def observe(self) -> np.ndarray:
         """The Eq. 9 observation (52,), float32, from the current MuJoCo state."""
@@ -200,6 +214,8 @@ class PickPlaceEnv(gym.Env):
         p_goal, weights = self.goal(held)
         forces = energy_forces(self.data.actuator_force, self._arm_act_idx, self._finger_act_idx)
         terms = reward_terms(obs[P_EE], p_goal, forces, weights)
+        if self.yaw_weight > 0 and weights is REACH_WEIGHTS:
+            terms["r_yaw"] = yaw_term(self.grasp_yaw_error(), self.yaw_weight)
         info["reward_terms"] = terms
         info["dist_to_goal"] = float(np.linalg.norm(obs[P_EE] - p_goal))
         if self.task == "reach":

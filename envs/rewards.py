@@ -41,6 +41,21 @@ def reward_terms(p_ee: np.ndarray, p_goal: np.ndarray, forces: np.ndarray, w: Re
     }
 
 
+def yaw_term(yaw_error: float, weight: float) -> float:
+    """Grasp-alignment term r_yaw = -weight * sin^2(e) (not in the paper; off when weight is 0).
+
+    Eq. 12-18 reward only the position of the grip site, but a two-finger hand reaches the grasp
+    point of a box (the cereal) only with its fingers across the box's narrow side: turned the other
+    way they land on its top, 4-5 cm above P_pick, and Eq. 20 is never met. sin^2 is zero when the
+    closing axis matches the grasp yaw, and the same under the hand's half-turn symmetry.
+
+    Args:
+        yaw_error: the closing axis's yaw minus the grasp yaw (rad), see `envs.scripted.yaw_error`.
+        weight: >= 0; the term lies in [-weight, 0] per step.
+    """
+    return float(-weight * np.sin(yaw_error) ** 2)
+
+
 def energy_forces(actuator_force: np.ndarray, arm_idx: np.ndarray, finger_idx: np.ndarray) -> np.ndarray:
     """The 8 forces F_i of Eq. 18 from MuJoCo's `data.actuator_force`.
 

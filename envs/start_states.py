@@ -6,7 +6,6 @@ from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
-from envs.objects import grasp_yaw
 from envs.predicates import reach_done
 from envs.scene import HORIZON
 from envs.scripted import GRASP_ACTION, pd_action, waypoint
@@ -26,8 +25,7 @@ def scripted_reach_action(env: "PickPlaceEnv") -> np.ndarray:
     """One action of the scripted reacher: hover above P_pick, then descend onto it."""
     p_ee = env.data.site_xpos[env.refs.site_id]
     goal = env.p_pick()
-    yaw = grasp_yaw(env.object_name, env.object_yaw(), goal[:2], env.bin1_xy, env.bin_half)
-    return pd_action(env.model, env.data, env.refs, waypoint(p_ee, goal, HOVER), env.torque_scale, yaw)
+    return pd_action(env.model, env.data, env.refs, waypoint(p_ee, goal, HOVER), env.torque_scale, env.grasp_yaw())
 
 
 def finger_width(env: "PickPlaceEnv") -> float:

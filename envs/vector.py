@@ -1,63 +1,304 @@
-"""Vectorized pick-and-place envs in worker processes (gymnasium's AsyncVectorEnv, shared memory)."""
+"""Vectorized pick-and-place envs: one worker process per env, every array in shared memory.
+
+The per-step traffic through each worker's pipe is one short command and one short reply; actions,
+observations, rewards, done flags and the numeric info flags (`LEAN_INFO`) travel through shared
+memory. That keeps the main process nearly idle, so N workers on N cores scale close to N x.
+(gymnasium's AsyncVectorEnv pickles every step's nested info dict through the pipes and merges
+it in the main process: 1.10x for 2 workers on 2 cores, measured.)
+"""
 
 from __future__ import annotations
 
 import functools
 import multiprocessing as mp
-from typing import Any, Optional
+import traceback
+from typing import Any, Callable, Optional, Sequence
 
 import gymnasium as gym
-from gymnasium.vector import AutoresetMode
+import numpy as np
+
+from envs.layout import ACT_DIM, OBS_DIM
+from envs.objects import OBJECTS
+
+#: The info entries that `info="lean"` returns, each as an (N,) array; object is the object's name.
+LEAN_INFO: tuple[str, ...] = (
+    "reach_eq20", "place_eq21", "object_held", "object_placed", "object_in_hand", "dist_to_goal",
+    "target_bin", "object",
+)
+_BOOL_INFO = frozenset({"reach_eq20", "place_eq21", "object_held", "object_placed", "object_in_hand"})
+#: Seconds between liveness checks of a worker while waiting for its reply.
+_POLL_S: float = 0.5
 
 
 class WorkerDiedError(RuntimeError):
     """A worker process of a vector env exited; the vector env cannot continue."""
 
 
-class PickPlaceVecEnv(gym.vector.AsyncVectorEnv):
-    """N `PickPlaceEnv`s, one per worker process, observations in shared memory.
+class WorkerError(RuntimeError):
+    """An env raised inside a worker; the message carries the worker's traceback."""
 
-    Autoreset is SAME_STEP: when a sub-env ends, `step` returns the first observation of its next
-    episode, and the real last observation is `infos["final_obs"][i]` (with `infos["_final_obs"][i]`
-    True). `terminated` and `truncated` stay apart, as in the single env. A worker that dies raises
-    `WorkerDiedError` naming it, instead of hanging.
+
+def _info_row(info: dict[str, Any]) -> list[float]:
+    """The LEAN_INFO values of one env's info as floats (NaN where the info lacks one, as reset's does)."""
+    return [OBJECTS.index(info[k]) if k == "object" else float(info.get(k, np.nan)) for k in LEAN_INFO]
+
+
+def _worker(index: int, env_fn: Callable[[], Any], conn: Any, shm: dict[str, Any], full_info: bool) -> None:
+    """Worker loop: build the env, then serve step / reset / call / close commands until close."""
+    views = {k: np.frombuffer(v, dtype=dt).reshape(shape) for k, (v, dt, shape) in shm.items()}
+    act, obs_b, fin_b = views["actions"][index], views["obs"][index], views["final_obs"][index]
+    rew, term, trunc, flags = views["rewards"], views["terminated"], views["truncated"], views["info"][index]
+    try:
+        env = env_fn()
+    except Exception:  # noqa: BLE001 - reported to the main process, which raises it
+        conn.send(("error", traceback.format_exc()))
+        return
+    conn.send(("ok", None))
+    while True:
+        try:
+            cmd, payload = conn.recv()
+        except (EOFError, KeyboardInterrupt):
+            break
+        try:
+            if cmd == "step":
+                obs, r, te, tr, info = env.step(act)
+                rew[index], term[index], trunc[index] = r, te, tr
+                flags[:] = _info_row(info)
+                reply: Any = info if full_info else None
+                if te or tr:  # SAME_STEP autoreset: keep the real last observation apart
+                    fin_b[:] = obs
+                    obs, reset_info = env.reset()
+                    reply = {"final": info, "reset": reset_info} if full_info else None
+                obs_b[:] = obs
+            elif cmd == "reset":
+                obs, info = env.reset(seed=payload[0], options=payload[1])
+                obs_b[:] = obs
+                flags[:] = _info_row(info)
+                reply = info if full_info else None
+            elif cmd == "call":
+                name, args, kwargs = payload
+                attr = getattr(env, name)
+                reply = attr(*args, **kwargs) if callable(attr) else attr
+            elif cmd == "close":
+                env.close()
+                conn.send(("ok", None))
+                break
+            else:
+                raise ValueError(f"unknown vector-env command {cmd!r}")
+            conn.send(("ok", reply))
+        except Exception:  # noqa: BLE001 - reported to the main process, which raises it
+            conn.send(("error", traceback.format_exc()))
+    conn.close()
+
+
+class PickPlaceVecEnv(gym.vector.VectorEnv):
+    """N `PickPlaceEnv`s, one per worker process (gymnasium's `VectorEnv` API).
+
+    `step(actions (N, 8))` returns obs (N, 52) float32, rewards (N,) float64, terminated and truncated
+    (N,) bool, and infos. Autoreset is SAME_STEP: when a sub-env ends, `step` returns the first
+    observation of its next episode, and the real last observation is `infos["final_obs"][i]`
+    (with `infos["_final_obs"][i]` True). `terminated` and `truncated` stay apart.
+
+    infos, `info="lean"` (default): `final_obs`, `_final_obs`, and each key of `LEAN_INFO` as an (N,)
+    array. For a sub-env whose episode ended at this step they are the values of that episode's last
+    step (what success counting needs). `info="full"`: gymnasium's merged per-env dicts (reward terms
+    included; for ended episodes the reset's info, and the last step's under `final_info`), pickled
+    through the pipes, so slower.
+
+    A worker that dies raises `WorkerDiedError` naming it; an exception inside an env raises
+    `WorkerError` with the worker's traceback. Neither hangs.
     """
 
-    def _check_workers(self, exc: BaseException) -> None:
-        dead = [(i, p.pid, p.exitcode) for i, p in enumerate(self.processes) if not p.is_alive()]
-        if dead:
-            desc = ", ".join(f"worker {i} (pid {pid}) exit code {code}" for i, pid, code in dead)
-            self.closed = True  # nothing left to close cleanly
-            raise WorkerDiedError(f"vector env: {desc}; make a new vector env") from exc
-        raise exc
+    def __init__(self, env_fns: Sequence[Callable[[], Any]], info: str = "lean", context: Optional[str] = None) -> None:
+        if info not in ("lean", "full"):
+            raise ValueError(f"info must be 'lean' or 'full', got {info!r}")
+        n = len(env_fns)
+        self.num_envs = n
+        self.full_info = info == "full"
+        self.single_observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(OBS_DIM,), dtype=np.float32)
+        self.single_action_space = gym.spaces.Box(-1.0, 1.0, shape=(ACT_DIM,), dtype=np.float32)
+        self.observation_space = gym.vector.utils.batch_space(self.single_observation_space, n)
+        self.action_space = gym.vector.utils.batch_space(self.single_action_space, n)
+        self.metadata = {"autoreset_mode": gym.vector.AutoresetMode.SAME_STEP}
+        ctx = mp.get_context(context or ("forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn"))
+        specs = {
+            "actions": (np.float32, (n, ACT_DIM)), "obs": (np.float32, (n, OBS_DIM)),
+            "final_obs": (np.float32, (n, OBS_DIM)), "rewards": (np.float64, (n,)),
+            "terminated": (np.bool_, (n,)), "truncated": (np.bool_, (n,)), "info": (np.float64, (n, len(LEAN_INFO))),
+        }
+        shm = {k: (ctx.RawArray("b", int(np.prod(shape)) * np.dtype(dt).itemsize), dt, shape)
+               for k, (dt, shape) in specs.items()}
+        self._views = {k: np.frombuffer(v, dtype=dt).reshape(shape) for k, (v, dt, shape) in shm.items()}
+        self.closed = False
+        self._waiting = False
+        self.pipes, self.processes = [], []
+        for i, fn in enumerate(env_fns):
+            parent, child = ctx.Pipe()
+            p = ctx.Process(target=_worker, args=(i, fn, child, shm, self.full_info), daemon=True,
+                            name=f"PickPlaceVecEnv-{i}")
+            p.start()
+            child.close()
+            self.pipes.append(parent)
+            self.processes.append(p)
+        self._gather()  # each worker reports that its env was built
 
-    def step(self, actions: Any):  # type: ignore[override]
+    # ------------------------------------------------------------------ plumbing
+    def _recv(self, i: int) -> Any:
+        conn, proc = self.pipes[i], self.processes[i]
         try:
-            return super().step(actions)
-        except (EOFError, BrokenPipeError, ConnectionResetError, OSError) as exc:
-            self._check_workers(exc)
+            while not conn.poll(_POLL_S):
+                if not proc.is_alive():
+                    self._died(i)
+            status, payload = conn.recv()
+        except (EOFError, BrokenPipeError, ConnectionResetError, OSError):
+            proc.join(timeout=1.0)
+            self._died(i)
+        if status == "error":
+            self.close(terminate=True)
+            last = payload.strip().splitlines()[-1] if payload.strip() else "unknown error"
+            raise WorkerError(f"vector env worker {i} raised {last}\n{payload}")
+        return payload
 
-    def reset(self, *, seed: Any = None, options: Optional[dict] = None):  # type: ignore[override]
-        try:
-            return super().reset(seed=seed, options=options)
-        except (EOFError, BrokenPipeError, ConnectionResetError, OSError) as exc:
-            self._check_workers(exc)
+    def _died(self, i: int) -> None:
+        dead = [(k, p.pid, p.exitcode) for k, p in enumerate(self.processes) if not p.is_alive()] or \
+            [(i, self.processes[i].pid, self.processes[i].exitcode)]
+        desc = ", ".join(f"worker {k} (pid {pid}) exit code {code}" for k, pid, code in dead)
+        self.close(terminate=True)
+        raise WorkerDiedError(f"vector env: {desc}; make a new vector env")
+
+    def _send_all(self, cmd: str, payloads: Sequence[Any]) -> None:
+        if self.closed:
+            raise RuntimeError("the vector env is closed")
+        for i, (conn, pl) in enumerate(zip(self.pipes, payloads)):
+            try:
+                conn.send((cmd, pl))
+            except (BrokenPipeError, ConnectionResetError, OSError):
+                self._died(i)
+
+    def _gather(self) -> list[Any]:
+        return [self._recv(i) for i in range(self.num_envs)]
+
+    def _lean_infos(self) -> dict[str, Any]:
+        v = self._views["info"]
+        out: dict[str, Any] = {}
+        for j, k in enumerate(LEAN_INFO):
+            col = v[:, j]
+            if k == "object":
+                out[k] = np.array([OBJECTS[int(c)] for c in col])
+            elif k in _BOOL_INFO:
+                out[k] = col > 0.5
+            elif k == "target_bin":
+                out[k] = col.astype(np.int64)
+            else:
+                out[k] = col.copy()
+        return out
+
+    # ------------------------------------------------------------------ gymnasium API
+    def reset(self, *, seed: Any = None, options: Optional[dict] = None) -> tuple[np.ndarray, dict[str, Any]]:
+        """Reset every sub-env; an int seed seeds sub-env i with seed + i, a list gives one per env."""
+        if seed is None or isinstance(seed, (int, np.integer)):
+            seeds = [None if seed is None else int(seed) + i for i in range(self.num_envs)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != self.num_envs:
+                raise ValueError(f"got {len(seeds)} seeds for {self.num_envs} envs")
+        self._send_all("reset", [(s, options) for s in seeds])
+        replies = self._gather()
+        infos = self._lean_infos()
+        if self.full_info:
+            infos = {}
+            for i, r in enumerate(replies):
+                infos = self._add_info(infos, r, i)
+        return self._views["obs"].copy(), infos
+
+    def step_async(self, actions: Any) -> None:
+        """Send `actions` (N, 8) to the workers and return at once; `step_wait` collects the results."""
+        a = np.asarray(actions, dtype=np.float32)
+        if a.shape != (self.num_envs, ACT_DIM):
+            raise ValueError(f"actions must have shape ({self.num_envs}, {ACT_DIM}), got {a.shape}")
+        if self._waiting:
+            raise RuntimeError("step_async called twice without step_wait")
+        self._views["actions"][:] = a
+        self._send_all("step", [None] * self.num_envs)
+        self._waiting = True
+
+    def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        if not self._waiting:
+            raise RuntimeError("step_wait called without step_async")
+        replies = self._gather()
+        self._waiting = False
+        v = self._views
+        done = v["terminated"] | v["truncated"]
+        if self.full_info:
+            infos: dict[str, Any] = {}
+            for i, r in enumerate(replies):
+                if done[i]:
+                    infos = self._add_info(infos, dict(r["reset"], final_info=r["final"]), i)
+                else:
+                    infos = self._add_info(infos, r, i)
+        else:
+            infos = self._lean_infos()
+        infos["final_obs"] = v["final_obs"].copy()
+        infos["_final_obs"] = done.copy()
+        return v["obs"].copy(), v["rewards"].copy(), v["terminated"].copy(), v["truncated"].copy(), infos
+
+    def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        self.step_async(actions)
+        return self.step_wait()
+
+    def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:
+        """Call method `name` (or read attribute `name`) of each sub-env; the results, one per env."""
+        self._send_all("call", [(name, args, kwargs)] * self.num_envs)
+        return tuple(self._gather())
+
+    def close(self, terminate: bool = False) -> None:  # type: ignore[override]
+        """Stop the workers (politely, or at once with `terminate`). Safe to call twice."""
+        if self.closed:
+            return
+        self.closed = True
+        if not terminate:
+            for conn, p in zip(self.pipes, self.processes):
+                if p.is_alive():
+                    try:
+                        conn.send(("close", None))
+                        if conn.poll(5.0):
+                            conn.recv()
+                    except (EOFError, BrokenPipeError, ConnectionResetError, OSError):
+                        pass
+        for p in self.processes:
+            p.join(timeout=0 if terminate else 5.0)
+            if p.is_alive():
+                p.terminate()
+                p.join(timeout=1.0)
+        for conn in self.pipes:
+            conn.close()
+
+    def __del__(self) -> None:
+        if not getattr(self, "closed", True):
+            self.close(terminate=True)
 
 
 def make_vec(task: str, *, num_envs: int, seed: Optional[int] = None, object: Optional[str] = None,
-             **overrides: Any) -> PickPlaceVecEnv:
+             info: str = "lean", wrapper: Optional[Callable[[Any], Any]] = None, **overrides: Any) -> PickPlaceVecEnv:
     """`num_envs` copies of `envs.make(task, ...)` in worker processes; env i is seeded seed + i.
 
+    `wrapper`, if given, is applied to each env inside its worker (a picklable callable env -> env).
     Overrides must be picklable (module-level functions, not lambdas). Errors in the arguments are
     raised here, before any worker starts.
     """
-    from envs import make, validate
+    from envs import validate
 
     if num_envs < 1:
         raise ValueError(f"num_envs must be >= 1, got {num_envs}")
     validate(task, object, overrides)
-    fns = [functools.partial(make, task, seed=None if seed is None else seed + i, object=object, **overrides)
+    fns = [functools.partial(_build, task, None if seed is None else seed + i, object, wrapper, overrides)
            for i in range(num_envs)]
-    # forkserver: workers start clean (no copied MuJoCo or torch state) and fast after the first.
-    ctx = "forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn"
-    return PickPlaceVecEnv(fns, shared_memory=True, context=ctx, autoreset_mode=AutoresetMode.SAME_STEP)
+    return PickPlaceVecEnv(fns, info=info)
+
+
+def _build(task: str, seed: Optional[int], object: Optional[str], wrapper: Optional[Callable[[Any], Any]],
+           overrides: dict[str, Any]) -> Any:
+    from envs import make
+
+    env = make(task, seed=seed, object=object, **overrides)
+    return wrapper(env) if wrapper is not None else env

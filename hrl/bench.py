@@ -112,16 +112,22 @@ def bench_train(steps: int = 3000, seed: int = 0) -> dict[str, Any]:
     x = rng.normal(size=(5000, 52)).astype(np.float32)
     buf.add_batch(x, rng.uniform(-1, 1, (5000, 8)), rng.normal(size=5000), x, np.zeros(5000), np.zeros(5000))
     ups = _rate(lambda: agent.update(buf.sample(sac.batch_size, rng)), 200)
-    with tempfile.TemporaryDirectory() as tmp:
-        cfg = TrainConfig(steps=steps, checkpoint_every=10**9, log_every=500)
-        tr = Trainer(cfg, SACConfig(torch_threads=1, learning_starts=1000, updates_per_step=0.5, update_every=2), tmp)
-        t0 = time.perf_counter()
-        tr.train()
-        e2e = steps / (time.perf_counter() - t0)
+    sac_cfg = SACConfig(torch_threads=1, learning_starts=1000, updates_per_step=0.5, update_every=2)
+    e2e = {}
+    for name, env_process in (("overlapped", True), ("sequential", False)):
+        with tempfile.TemporaryDirectory() as tmp:
+            cfg = TrainConfig(steps=steps, checkpoint_every=10**9, log_every=500, env_process=env_process)
+            tr = Trainer(cfg, sac_cfg, tmp)
+            t0 = time.perf_counter()
+            tr.train()
+            e2e[name] = steps / (time.perf_counter() - t0)
     return {
         "robosuite_steps_per_s": ref,
         "env_steps_per_s": ours, "env_ratio": ours / ref,
         "sac_updates_per_s": ups, "sac_updates_ratio": ups / ref,
-        "train_steps_per_s": e2e, "train_ratio": e2e / ref,
-        "train_config": "updates_per_step=0.5, batch 256, 256x256, 1 torch thread, 1000 random warm-up steps",
+        "train_steps_per_s": e2e["overlapped"], "train_ratio": e2e["overlapped"] / ref,
+        "train_sequential_steps_per_s": e2e["sequential"], "train_sequential_ratio": e2e["sequential"] / ref,
+        "train_config": "updates_per_step=0.5, batch 256, 256x256, 1 torch thread, 1000 random warm-up steps; "
+                        "overlapped: env in a worker process stepping while the learner updates (the default, "
+                        "env_process=True); sequential: env in the learner's process",
     }

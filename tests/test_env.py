@@ -53,6 +53,17 @@ def test_reward_is_eq12_18_recomputed_from_sim(reach_can):
         assert set(info["reward_terms"]) == {"r_x", "r_y", "r_z", "r_energy"}
 
 
+def test_yaw_weight_adds_the_alignment_term_to_the_reach_reward():
+    env = envs.make("reach", seed=0, object="cereal", yaw_weight=0.1)
+    env.reset(seed=2)
+    _, reward, _, _, info = env.step(np.zeros(8, dtype=np.float32))
+    e = env.grasp_yaw_error()
+    assert info["reward_terms"]["r_yaw"] == pytest.approx(-0.1 * np.sin(e) ** 2)
+    assert reward == pytest.approx(sum(info["reward_terms"].values()))
+    with pytest.raises(ValueError, match="yaw_weight must be >= 0"):
+        envs.make("reach", yaw_weight=-1.0)
+
+
 def test_same_seed_same_trajectory():
     a = envs.make("reach", seed=5)
     b = envs.make("reach", seed=99)

@@ -5,7 +5,7 @@ import pytest
 
 from envs import OBS_DIM, OBS_LAYOUT
 from envs.objects import grasp_yaw
-from envs.rewards import PLACE_WEIGHTS, REACH_WEIGHTS, energy_forces, reward_terms
+from envs.rewards import PLACE_WEIGHTS, REACH_WEIGHTS, energy_forces, reward_terms, yaw_term
 from options import place_done, reach_done
 
 
@@ -31,6 +31,14 @@ def test_reward_terms_hand_computed():
     assert t["r_energy"] == pytest.approx(-0.00003 * 10.0)
     t = reward_terms(p_ee, goal, forces, PLACE_WEIGHTS)
     assert t["r_x"] + t["r_y"] + t["r_z"] == pytest.approx(-(0.01 + 0.04 + 0.09))
+
+
+def test_yaw_term_is_zero_when_aligned_and_symmetric_under_a_half_turn():
+    assert yaw_term(0.0, 0.1) == 0.0
+    assert yaw_term(np.pi / 2, 0.1) == pytest.approx(-0.1)
+    assert yaw_term(np.pi / 6, 0.1) == pytest.approx(-0.1 * 0.25)
+    assert yaw_term(np.pi / 6 + np.pi, 0.1) == pytest.approx(yaw_term(np.pi / 6, 0.1))
+    assert yaw_term(1.0, 0.0) == 0.0
 
 
 def test_energy_forces_takes_seven_arm_and_mean_finger():

@@ -123,3 +123,23 @@ def test_scripted_demonstrations_fill_the_buffer_with_successes(tmp_path):
     # the success bonus lands exactly on the terminating transitions
     assert (t.buffer.rewards[:n][term] > 0.5).all() and (t.buffer.rewards[:n][~term] < 0).all()
     assert len(t.demos) == 200  # kept apart too, for the behaviour-cloning term
+
+
+@pytest.mark.parametrize("option,episodes", [("reach", 4), ("place", 2)])
+def test_eval_in_worker_processes_matches_one_env(tmp_path, option, episodes):
+    """--num-envs 2 runs the same seeded episodes as one env, so every tally is identical."""
+    shipped = f"hrl/assets/{option}.pt"
+    res = {}
+    for n in (1, 2):
+        out = tmp_path / f"eval{n}.json"
+        assert hrl_main(["eval-option", option, "--checkpoint", shipped, "--episodes", str(episodes), "--seed", "5",
+                         "--object", "can", "--num-envs", str(n), "--json", str(out)]) == 0
+        res[n] = json.loads(out.read_text())
+    keys = ["success_rate", "mean_steps"] + (["object_placed_rate", "dropped_rate"] if option == "place" else [])
+    assert [res[1][k] for k in keys] == [res[2][k] for k in keys]
+    assert res[2]["num_envs"] == 2
+
+
+def test_eval_num_envs_needs_a_checkpoint(capsys):
+    assert hrl_main(["eval-option", "reach", "--checkpoint", "scripted", "--num-envs", "2"]) == 2
+    assert "--num-envs 1" in capsys.readouterr().err

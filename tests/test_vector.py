@@ -10,7 +10,7 @@ import torch
 
 import envs
 from envs.rsl_adapter import RslVecEnv
-from envs.vector import WorkerDiedError
+from envs.vector import WorkerDiedError, WorkerError
 
 
 @pytest.fixture(scope="module")
@@ -42,6 +42,32 @@ def test_vec_matches_single_envs_and_reports_final_obs(vec2):
                 o, _ = e.reset()
             np.testing.assert_array_equal(obs[i], o)
     assert saw_final
+
+
+def test_lean_info_gives_the_last_step_flags_of_ended_episodes(vec2):
+    vec2.reset(seed=7)
+    for _ in range(40):
+        _, _, term, trunc, info = vec2.step(np.zeros((2, 8), dtype=np.float32))
+    assert trunc.all() and not term.any()  # zero torque: the 40-step horizon ends both
+    assert info["reach_eq20"].dtype == bool and info["object"].shape == (2,)
+    assert set(info["object"]) <= set(envs.OBJECTS)
+    assert np.all(info["dist_to_goal"] > 0.02)  # the last step's distance, not the reset's (NaN)
+    np.testing.assert_array_equal(info["_final_obs"], [True, True])
+
+
+def test_full_info_and_worker_exceptions():
+    v = envs.make_vec("reach", num_envs=2, seed=0, info="full")
+    try:
+        v.reset(seed=0)
+        _, _, _, _, info = v.step(np.zeros((2, 8), dtype=np.float32))
+        assert {"r_x", "r_y", "r_z", "r_energy"} <= set(info["reward_terms"])
+        assert info["reward_terms"]["r_x"].shape == (2,)
+        bad = np.zeros((2, 8), dtype=np.float32)
+        bad[1, 0] = np.nan
+        with pytest.raises(WorkerError, match="worker 1 raised ValueError: action contains NaN"):
+            v.step(bad)
+    finally:
+        v.close()
 
 
 def test_rsl_adapter_meets_the_vecenv_contract(vec2):

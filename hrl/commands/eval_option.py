@@ -24,6 +24,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--reach-checkpoint", default=None, metavar="PATH",
                    help="place: reach policy producing the start states (default: scripted reacher)")
     p.add_argument("--object", default=None, help="fix the object (default: random per episode)")
+    p.add_argument("--num-envs", type=int, default=1, metavar="N",
+                   help="run the episodes in N worker processes (checkpoints only; same results as 1; default 1)")
     p.add_argument("--json", default=None, metavar="FILE", help="also write the results as JSON")
     p.add_argument("--log-mcap", default=None, metavar="DIR", help="write each episode as DIR/ep_NNNNNN.mcap")
 
@@ -39,9 +41,14 @@ def main(args: argparse.Namespace) -> int:
         raise UserError("--checkpoint is required (a ckpt_*.pt from `hrl train-option`, or 'scripted')")
     if args.episodes < 1:
         raise UserError("--episodes must be at least 1")
+    if args.num_envs < 1:
+        raise UserError("--num-envs must be at least 1")
     ck = None if args.checkpoint == "scripted" else args.checkpoint
+    if args.num_envs > 1 and (ck is None or args.log_mcap):
+        raise UserError("--num-envs > 1 needs a checkpoint and no --log-mcap: the scripted controller and MCAP "
+                        "logging need the env in this process; use --num-envs 1")
     res = evaluate_checkpoint(args.option, ck, args.episodes, args.seed, args.reach_checkpoint, args.object,
-                              log_mcap=args.log_mcap)
+                              log_mcap=args.log_mcap, num_envs=args.num_envs)
     for k, v in res.items():
         print(f"{k:>20}: {v:.4f}" if isinstance(v, float) else f"{k:>20}: {v}")
     if args.json:

@@ -29,6 +29,9 @@ class TrainConfig:
     """Checkpoints carry the replay buffer's filled part, so --resume continues with the same data."""
     success_bonus: float = 0.0
     """Reward added on the step that meets the option's termination set (Eq. 20/21); 0 is the paper's reward."""
+    yaw_weight: float = 0.0
+    """reach only: weight of the grasp-alignment term -w * sin^2(yaw error) (`envs.rewards.yaw_term`);
+    0 is the paper's reward. Without it the fingers land on top of the cereal box in a third of its episodes."""
     object: Optional[str] = None
     """Fix the object (milk, bread, cereal, can); None draws one per episode as the paper does."""
     reach_checkpoint: Optional[str] = None
@@ -43,6 +46,9 @@ class TrainConfig:
     """Std of the Gaussian noise added to the scripted actions of the demonstrations (before clipping)."""
     num_envs: int = 1
     """Envs stepped together; more than 1 runs them in worker processes (`envs.make_vec`)."""
+    env_process: bool = True
+    """Step the env(s) in worker processes while this process runs the SAC updates (overlap). False
+    with num_envs 1 steps in this process, one after the other (simpler to debug, slower)."""
     log_every: int = 1_000
     """Env steps between TensorBoard scalar writes."""
 

@@ -2,16 +2,18 @@
 
 from __future__ import annotations
 
+import functools
 import time
 from pathlib import Path
 from typing import Any, Callable, Optional
 
+import gymnasium as gym
 import numpy as np
 
 from hrl.progress import progress
 from hrl.train import checkpoint as ckpt
 from hrl.train.config import TrainConfig
-from hrl.train.sac_trainer import make_option_env
+from hrl.train.sac_trainer import make_option_env, option_env_kwargs
 
 #: Evaluation episodes use seeds far from training's (training uses seed * 1_000_003 + e).
 EVAL_SEED_OFFSET = 10**9
@@ -83,11 +85,108 @@ def evaluate_policy(env: Any, option: str, policy: Callable[[np.ndarray], np.nda
     return out
 
 
+class EvalEpisodes(gym.Wrapper):
+    """Runs inside a vector-env worker: resets with the episode seeds it is given, in order, and for
+    place releases the object after an Eq. 21 success with the object still in hand, so that the last
+    step's `object_placed` is the strict outcome (as `evaluate_policy` does in-process)."""
+
+    def __init__(self, env: Any, option: str, seeds: list[int]) -> None:
+        super().__init__(env)
+        self.option, self.seeds, self.lost = option, list(seeds), False
+
+    def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
+        if seed is None and self.seeds:
+            seed = self.seeds.pop(0)
+        self.lost = False
+        return self.env.reset(seed=seed, options=options)
+
+    def step(self, action: Any):
+        from options.builtin import release_outside_episode
+
+        obs, r, term, trunc, info = self.env.step(action)
+        if self.option == "place":
+            self.lost |= not info["object_in_hand"]
+            if term:
+                info = dict(info, object_placed=(not self.lost) and release_outside_episode(self.env.unwrapped))
+        return obs, r, term, trunc, info
+
+
+def _eval_env(option: str, kwargs: dict[str, Any], seeds: list[int]) -> EvalEpisodes:
+    import envs
+
+    return EvalEpisodes(envs.make(option, **kwargs), option, seeds)
+
+
+def evaluate_policy_vec(cfg: TrainConfig, policy: Callable[[np.ndarray], np.ndarray], episodes: int, seed: int,
+                        num_envs: int, desc: str = "eval") -> dict[str, Any]:
+    """`evaluate_policy` over `num_envs` worker processes: the same episodes (seeds), the same tallies.
+
+    Worker w runs episodes w, w + N, w + 2N, ...; the policy acts on each observation alone (not as a
+    batch), so every episode is bit-identical to the single-env evaluation.
+    """
+    from envs.vector import PickPlaceVecEnv
+
+    n = min(num_envs, episodes)
+    assign = [list(range(w, episodes, n)) for w in range(n)]
+    kw = option_env_kwargs(cfg)
+    fns = [functools.partial(_eval_env, cfg.option, kw, [EVAL_SEED_OFFSET + seed + e for e in a]) for a in assign]
+    vec = PickPlaceVecEnv(fns)
+    option = cfg.option
+    success = placed = dropped = 0
+    steps: list[int] = []
+    done_count = [0] * n
+    ep_len, lost = np.zeros(n, dtype=int), np.zeros(n, dtype=bool)
+    t0 = time.perf_counter()
+    try:
+        obs, _ = vec.reset()
+        with progress(total=episodes, desc=desc, unit="ep") as bar:
+            while sum(done_count) < episodes:
+                actions = np.stack([policy(o) for o in obs])
+                obs, _, term, trunc, info = vec.step(actions)
+                ep_len += 1
+                if option == "place":
+                    lost |= ~info["object_in_hand"]
+                for i in np.flatnonzero(term | trunc):
+                    if done_count[i] < len(assign[i]):
+                        done_count[i] += 1
+                        success += bool(term[i])
+                        steps.append(int(ep_len[i]))
+                        if option == "place":
+                            dropped += bool(lost[i])
+                            placed += bool(term[i] and not lost[i] and info["object_placed"][i])
+                        bar.update(1)
+                        bar.set_postfix(success=f"{success / len(steps):.0%}")
+                    ep_len[i], lost[i] = 0, False
+    finally:
+        vec.close()
+    wall = time.perf_counter() - t0
+    out: dict[str, Any] = {
+        "option": option, "episodes": episodes, "seed": seed, "success_rate": success / episodes,
+        "mean_steps": float(np.mean(steps)), "steps_per_s": int(np.sum(steps)) / wall, "num_envs": n,
+    }
+    if option == "place":
+        out["object_placed_rate"] = placed / episodes
+        out["dropped_rate"] = dropped / episodes
+    return out
+
+
 def evaluate_checkpoint(option: str, checkpoint: Optional[str | Path], episodes: int, seed: int,
                         reach_checkpoint: Optional[str] = None, object: Optional[str] = None,
-                        log_mcap: Optional[str] = None) -> dict[str, Any]:
-    """Evaluate an option checkpoint (or the scripted controller when `checkpoint` is None)."""
+                        log_mcap: Optional[str] = None, num_envs: int = 1) -> dict[str, Any]:
+    """Evaluate an option checkpoint (or the scripted controller when `checkpoint` is None).
+
+    `num_envs` > 1 runs the episodes in worker processes (`evaluate_policy_vec`; checkpoints only,
+    no MCAP logging), with the same results as one env.
+    """
     cfg = TrainConfig(option=option, seed=seed, reach_checkpoint=reach_checkpoint, object=object)
+    if num_envs > 1:
+        if checkpoint is None or log_mcap:
+            raise ValueError("--num-envs > 1 evaluates checkpoints without --log-mcap; the scripted controller "
+                             "and MCAP logging need the env in this process (use --num-envs 1)")
+        res = evaluate_policy_vec(cfg, ckpt.load_policy(checkpoint), episodes, seed, num_envs,
+                                  desc=f"eval {option} x{num_envs}")
+        res["checkpoint"] = str(checkpoint)
+        return res
     env = make_option_env(cfg)
     if checkpoint is None:
         from options import ScriptedPlace, ScriptedReach

@@ -45,6 +45,8 @@ class ReachThenGrasp:
 def option_env_kwargs(cfg: TrainConfig) -> dict[str, Any]:
     """Arguments of `envs.make` for the env an option trains on (task reach, or place per Algorithm 1)."""
     kw: dict[str, Any] = {"seed": cfg.seed, "object": cfg.object}
+    if cfg.option == "reach" and cfg.yaw_weight:
+        kw["yaw_weight"] = cfg.yaw_weight
     if cfg.option == "place":
         kw.update(start_state=ReachThenGrasp(cfg.reach_checkpoint, grasp=cfg.place_with_object),
                   require_held=cfg.place_with_object)
@@ -59,12 +61,13 @@ def make_option_env(cfg: TrainConfig) -> Any:
 
 
 def make_option_vec(cfg: TrainConfig, num_envs: int) -> Any:
-    """`num_envs` envs for `cfg.option`: in this process for 1, in worker processes for more."""
+    """`num_envs` envs for `cfg.option`: in worker processes (`envs.make_vec`), or in this process when
+    there is one env and `cfg.env_process` is False."""
     import gymnasium as gym
 
     import envs
 
-    if num_envs == 1:
+    if num_envs == 1 and not cfg.env_process:
         kw = option_env_kwargs(cfg)
         return gym.vector.SyncVectorEnv([lambda: envs.make(cfg.option, **kw)],
                                         autoreset_mode=gym.vector.AutoresetMode.SAME_STEP)
@@ -188,7 +191,16 @@ class Trainer:
                     actions = self.agent.random_act(n, self.rng)
                 else:
                     actions = self.agent.act(obs)
-                next_obs, reward, terminated, truncated, info = self.env.step(actions)
+                # the workers step while this process runs the updates due (overlap); the updates
+                # see the transitions up to the previous step
+                self.env.step_async(actions)
+                prev, self.step = self.step, self.step + n
+                losses: dict[str, float] = {}
+                for _ in range(sac.updates_due(prev, self.step)):
+                    demo = self.demos.sample(sac.batch_size, self.rng) if sac.bc_weight > 0 and len(self.demos) else None
+                    losses = self.agent.update(self.buffer.sample(sac.batch_size, self.rng), demo)
+                    u_count += 1
+                next_obs, reward, terminated, truncated, info = self.env.step_wait()
                 reward = reward + cfg.success_bonus * terminated
                 done = terminated | truncated
                 real_next = next_obs.copy()  # the true last observation of episodes that ended
@@ -201,13 +213,7 @@ class Trainer:
                 for i in np.flatnonzero(done):
                     self._end_episode(bool(terminated[i]), float(ep_ret[i]), int(ep_len[i]))
                     ep_ret[i], ep_len[i] = 0.0, 0
-                prev, self.step = self.step, self.step + n
                 obs = next_obs
-                losses: dict[str, float] = {}
-                for _ in range(sac.updates_due(prev, self.step)):
-                    demo = self.demos.sample(sac.batch_size, self.rng) if sac.bc_weight > 0 and len(self.demos) else None
-                    losses = self.agent.update(self.buffer.sample(sac.batch_size, self.rng), demo)
-                    u_count += 1
                 if self.step // cfg.log_every != prev // cfg.log_every:
                     now = time.perf_counter()
                     sps, ups = (self.step - s_last) / (now - t_last), u_count / (now - t_last)
