@@ -112,7 +112,8 @@ def bench_train(steps: int = 3000, seed: int = 0) -> dict[str, Any]:
     x = rng.normal(size=(5000, 52)).astype(np.float32)
     buf.add_batch(x, rng.uniform(-1, 1, (5000, 8)), rng.normal(size=5000), x, np.zeros(5000), np.zeros(5000))
     ups = _rate(lambda: agent.update(buf.sample(sac.batch_size, rng)), 200)
-    sac_cfg = SACConfig(torch_threads=1, learning_starts=1000, updates_per_step=0.5, update_every=2)
+    # updates from step 256 on (one batch), so the figure is the steady state, not the random warm-up
+    sac_cfg = SACConfig(torch_threads=1, learning_starts=256, updates_per_step=0.5, update_every=2)
     e2e = {}
     for name, env_process in (("overlapped", True), ("sequential", False)):
         with tempfile.TemporaryDirectory() as tmp:
@@ -127,7 +128,7 @@ def bench_train(steps: int = 3000, seed: int = 0) -> dict[str, Any]:
         "sac_updates_per_s": ups, "sac_updates_ratio": ups / ref,
         "train_steps_per_s": e2e["overlapped"], "train_ratio": e2e["overlapped"] / ref,
         "train_sequential_steps_per_s": e2e["sequential"], "train_sequential_ratio": e2e["sequential"] / ref,
-        "train_config": "updates_per_step=0.5, batch 256, 256x256, 1 torch thread, 1000 random warm-up steps; "
+        "train_config": "updates_per_step=0.5, batch 256, 256x256, 1 torch thread, updates from step 256; "
                         "overlapped: env in a worker process stepping while the learner updates (the default, "
                         "env_process=True); sequential: env in the learner's process",
     }

@@ -138,6 +138,7 @@ def test_eval_in_worker_processes_matches_one_env(tmp_path, option, episodes):
     keys = ["success_rate", "mean_steps"] + (["object_placed_rate", "dropped_rate"] if option == "place" else [])
     assert [res[1][k] for k in keys] == [res[2][k] for k in keys]
     assert res[2]["num_envs"] == 2
+    assert res[1]["per_object"] == res[2]["per_object"] and set(res[1]["per_object"]) == {"can"}
 
 
 def test_eval_num_envs_needs_a_checkpoint(capsys):

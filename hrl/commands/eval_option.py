@@ -50,7 +50,12 @@ def main(args: argparse.Namespace) -> int:
     res = evaluate_checkpoint(args.option, ck, args.episodes, args.seed, args.reach_checkpoint, args.object,
                               log_mcap=args.log_mcap, num_envs=args.num_envs)
     for k, v in res.items():
+        if k == "per_object":
+            continue
         print(f"{k:>20}: {v:.4f}" if isinstance(v, float) else f"{k:>20}: {v}")
+    for obj, r in res["per_object"].items():
+        rates = "  ".join(f"{k}={v:.3f}" for k, v in r.items() if k.endswith("_rate"))
+        print(f"{obj:>20}: {r['episodes']} episodes  {rates}  mean_steps={r['mean_steps']:.1f}")
     if args.json:
         write_text_atomic(args.json, json.dumps(res, indent=2) + "\n")
         print(f"wrote {args.json}")

@@ -19,6 +19,35 @@ from hrl.train.sac_trainer import make_option_env, option_env_kwargs
 EVAL_SEED_OFFSET = 10**9
 
 
+class Tally:
+    """Outcomes of evaluation episodes, overall and per object; `result` gives the documented JSON keys."""
+
+    def __init__(self, option: str) -> None:
+        self.option = option
+        self.rows: list[tuple[str, bool, int, bool, bool]] = []  # object, success, steps, dropped, placed
+
+    def add(self, obj: str, success: bool, steps: int, dropped: bool = False, placed: bool = False) -> None:
+        self.rows.append((str(obj), bool(success), int(steps), bool(dropped), bool(placed)))
+
+    def success_rate(self) -> float:
+        return float(np.mean([r[1] for r in self.rows])) if self.rows else 0.0
+
+    def _rates(self, rows: list[tuple[str, bool, int, bool, bool]]) -> dict[str, Any]:
+        out: dict[str, Any] = {"episodes": len(rows), "success_rate": float(np.mean([r[1] for r in rows])),
+                               "mean_steps": float(np.mean([r[2] for r in rows]))}
+        if self.option == "place":
+            out["object_placed_rate"] = float(np.mean([r[4] for r in rows]))
+            out["dropped_rate"] = float(np.mean([r[3] for r in rows]))
+        return out
+
+    def result(self, seed: int, wall_s: float) -> dict[str, Any]:
+        out: dict[str, Any] = {"option": self.option, "seed": seed, **self._rates(self.rows),
+                               "steps_per_s": sum(r[2] for r in self.rows) / wall_s}
+        objects = sorted({r[0] for r in self.rows})
+        out["per_object"] = {o: self._rates([r for r in self.rows if r[0] == o]) for o in objects}
+        return out
+
+
 def evaluate_policy(env: Any, option: str, policy: Callable[[np.ndarray], np.ndarray], episodes: int,
                     seed: int, desc: str = "eval", log_mcap: Optional[str | Path] = None,
                     metadata: Optional[dict[str, Any]] = None) -> dict[str, Any]:
@@ -33,9 +62,8 @@ def evaluate_policy(env: Any, option: str, policy: Callable[[np.ndarray], np.nda
     from options.builtin import release_outside_episode
     from options.runner import OptionResult
 
-    success = placed = dropped = 0
-    steps: list[int] = []
-    sim_steps, t0 = 0, time.perf_counter()
+    tally = Tally(option)
+    t0 = time.perf_counter()
     with progress(total=episodes, desc=desc, unit="ep") as bar:
         for i in range(episodes):
             obs, info = env.reset(seed=EVAL_SEED_OFFSET + seed + i)
@@ -60,29 +88,12 @@ def evaluate_policy(env: Any, option: str, policy: Callable[[np.ndarray], np.nda
                     reason = Reason.SUCCESS if terminated else Reason.TIMEOUT
                     log.on_option("end", OptionResult(option, reason, n, ret, obs, info, terminated, truncated), n)
                     log.close({"success": bool(terminated), "steps": n, "return": ret})
-            success += bool(terminated)
-            steps.append(n)
-            sim_steps += n
-            if option == "place":
-                dropped += lost
-                if terminated and not lost:
-                    # Eq. 21 met with the object in hand: open the gripper and let it fall into the bin
-                    placed += release_outside_episode(env.unwrapped)
+            # Eq. 21 met with the object in hand: open the gripper and let it fall into the bin
+            placed = option == "place" and terminated and not lost and release_outside_episode(env.unwrapped)
+            tally.add(info["object"], terminated, n, lost, placed)
             bar.update(1)
-            bar.set_postfix(success=f"{success / (i + 1):.0%}")
-    wall = time.perf_counter() - t0
-    out: dict[str, Any] = {
-        "option": option,
-        "episodes": episodes,
-        "seed": seed,
-        "success_rate": success / episodes,
-        "mean_steps": float(np.mean(steps)),
-        "steps_per_s": sim_steps / wall,
-    }
-    if option == "place":
-        out["object_placed_rate"] = placed / episodes
-        out["dropped_rate"] = dropped / episodes
-    return out
+            bar.set_postfix(success=f"{tally.success_rate():.0%}")
+    return tally.result(seed, time.perf_counter() - t0)
 
 
 class EvalEpisodes(gym.Wrapper):
@@ -132,8 +143,7 @@ def evaluate_policy_vec(cfg: TrainConfig, policy: Callable[[np.ndarray], np.ndar
     fns = [functools.partial(_eval_env, cfg.option, kw, [EVAL_SEED_OFFSET + seed + e for e in a]) for a in assign]
     vec = PickPlaceVecEnv(fns)
     option = cfg.option
-    success = placed = dropped = 0
-    steps: list[int] = []
+    tally = Tally(option)
     done_count = [0] * n
     ep_len, lost = np.zeros(n, dtype=int), np.zeros(n, dtype=bool)
     t0 = time.perf_counter()
@@ -149,25 +159,14 @@ def evaluate_policy_vec(cfg: TrainConfig, policy: Callable[[np.ndarray], np.ndar
                 for i in np.flatnonzero(term | trunc):
                     if done_count[i] < len(assign[i]):
                         done_count[i] += 1
-                        success += bool(term[i])
-                        steps.append(int(ep_len[i]))
-                        if option == "place":
-                            dropped += bool(lost[i])
-                            placed += bool(term[i] and not lost[i] and info["object_placed"][i])
+                        placed = option == "place" and term[i] and not lost[i] and info["object_placed"][i]
+                        tally.add(info["object"][i], term[i], ep_len[i], lost[i], placed)
                         bar.update(1)
-                        bar.set_postfix(success=f"{success / len(steps):.0%}")
+                        bar.set_postfix(success=f"{tally.success_rate():.0%}")
                     ep_len[i], lost[i] = 0, False
     finally:
         vec.close()
-    wall = time.perf_counter() - t0
-    out: dict[str, Any] = {
-        "option": option, "episodes": episodes, "seed": seed, "success_rate": success / episodes,
-        "mean_steps": float(np.mean(steps)), "steps_per_s": int(np.sum(steps)) / wall, "num_envs": n,
-    }
-    if option == "place":
-        out["object_placed_rate"] = placed / episodes
-        out["dropped_rate"] = dropped / episodes
-    return out
+    return dict(tally.result(seed, time.perf_counter() - t0), num_envs=n)
 
 
 def evaluate_checkpoint(option: str, checkpoint: Optional[str | Path], episodes: int, seed: int,
