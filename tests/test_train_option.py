@@ -144,3 +144,20 @@ def test_eval_in_worker_processes_matches_one_env(tmp_path, option, episodes):
 def test_eval_num_envs_needs_a_checkpoint(capsys):
     assert hrl_main(["eval-option", "reach", "--checkpoint", "scripted", "--num-envs", "2"]) == 2
     assert "--num-envs 1" in capsys.readouterr().err
+
+
+def test_overlapped_training_learns_exactly_what_sequential_training_does(tmp_path):
+    """The env stepping in a worker while the learner updates changes the speed, not the result."""
+    from hrl.sac import SACConfig
+    from hrl.train.config import TrainConfig
+    from hrl.train.sac_trainer import Trainer
+
+    sac = SACConfig(learning_starts=50, batch_size=16, hidden=(16, 16), torch_threads=1)
+    actors = []
+    for env_process in (False, True):
+        cfg = TrainConfig(steps=120, checkpoint_every=1000, log_every=60, env_process=env_process)
+        tr = Trainer(cfg, sac, tmp_path / f"run{env_process}")
+        assert tr.train() == 0
+        actors.append(tr.agent.actor.state_dict())
+    for k in actors[0]:
+        torch.testing.assert_close(actors[0][k], actors[1][k], rtol=0, atol=0)

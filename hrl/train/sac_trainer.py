@@ -9,6 +9,7 @@ from collections import deque
 from pathlib import Path
 from typing import Any, Optional
 
+import gymnasium as gym
 import numpy as np
 
 from hrl.atomic import write_text_atomic
@@ -63,15 +64,22 @@ def make_option_env(cfg: TrainConfig) -> Any:
 def make_option_vec(cfg: TrainConfig, num_envs: int) -> Any:
     """`num_envs` envs for `cfg.option`: in worker processes (`envs.make_vec`), or in this process when
     there is one env and `cfg.env_process` is False."""
-    import gymnasium as gym
-
     import envs
 
     if num_envs == 1 and not cfg.env_process:
         kw = option_env_kwargs(cfg)
-        return gym.vector.SyncVectorEnv([lambda: envs.make(cfg.option, **kw)],
-                                        autoreset_mode=gym.vector.AutoresetMode.SAME_STEP)
+        return _SyncSplitStep([lambda: envs.make(cfg.option, **kw)], autoreset_mode=gym.vector.AutoresetMode.SAME_STEP)
     return envs.make_vec(cfg.option, num_envs=num_envs, **option_env_kwargs(cfg))
+
+
+class _SyncSplitStep(gym.vector.SyncVectorEnv):
+    """SyncVectorEnv with the step_async / step_wait split of the worker vector env (stepping in step_wait)."""
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._pending = actions
+
+    def step_wait(self) -> Any:
+        return self.step(self._pending)
 
 
 def episode_seed(cfg: TrainConfig, episode: int) -> int:
