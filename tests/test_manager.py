@@ -279,3 +279,35 @@ def test_miss_with_p1_cuts_the_first_reach_short(pick_can):
     reach = res.options[0]
     gap = np.linalg.norm(reach.obs[P_EE] - reach.obs[P_PICK])
     assert reach.reason is Reason.SUCCESS and not reach.info["reach_eq20"] and gap < d, (gap, d)
+
+
+def _result(option: str, reason: Reason) -> Any:
+    from options.runner import OptionResult
+
+    return OptionResult(option, reason, 1, 0.0, np.zeros(52, np.float32), {}, False, False)
+
+
+def test_retry_manager_goes_back_to_reach_after_a_failure_and_releases_a_lucky_drop():
+    from hrl.managers import RetryManager
+
+    m, obs, can = RetryManager(), np.zeros(52, np.float32), np.ones(4, bool)
+    ok, fail = Reason.SUCCESS, Reason.FAILED
+    assert m.choose(obs, {}, can, []) == 0
+    assert m.choose(obs, {}, can, [_result("reach", ok)]) == 1
+    assert m.choose(obs, {}, can, [_result("reach", ok), _result("grasp", ok)]) == 2
+    assert m.choose(obs, {}, can, [_result("reach", ok), _result("grasp", ok), _result("place", fail)]) == 0
+    assert m.choose(obs, {}, can, [_result("reach", Reason.TIMEOUT)]) == 0
+    dropped_in_bin = {"object_placed": True}
+    assert m.choose(obs, dropped_in_bin, can, [_result("place", fail)]) == 3
+    assert m.choose(obs, dropped_in_bin, can, [_result("place", fail), _result("release", ok)]) is None
+
+
+def test_retry_manager_recovers_a_dropped_can_in_a_real_episode(pick_can):
+    from hrl.managers import RetryManager
+    from hrl.stack import build_options
+
+    env, options = apply_perturbations(pick_can, build_options(), [parse_perturb("drop:1")])
+    res = run_episode(env, RetryManager(), options, seed=0, max_decisions=10)
+    names = [r.option for r in res.options]
+    assert names[:3] == ["reach", "grasp", "place"] and res.dropped, res.timeline()
+    assert len(names) > 3, res.timeline()  # it did not stop at the failed place

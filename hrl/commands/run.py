@@ -13,8 +13,8 @@ import time
 from hrl.atomic import write_text_atomic
 
 NAME = "run"
-HELP = "run episodes with a manager (fixed or learned) over the options; print and save success rates"
-MANAGERS = ("fixed", "learned")
+HELP = "run episodes with a manager (fixed, retry or learned) over the options; print and save success rates"
+MANAGERS = ("fixed", "retry", "learned")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -85,7 +85,7 @@ def _run(name: str, args: argparse.Namespace, reach_ck, place_ck, perturbations)
     import envs
     from hrl.defaults import load_options
     from hrl.episode import run_episode
-    from hrl.managers import FixedManager
+    from hrl.managers import FixedManager, RetryManager
     from hrl.metrics import summarize
     from hrl.perturb import apply_perturbations
     from hrl.progress import progress
@@ -97,6 +97,8 @@ def _run(name: str, args: argparse.Namespace, reach_ck, place_ck, perturbations)
 
         manager = LearnedManager(args.manager_checkpoint, option_names=[o.name for o in options])
         max_decisions = manager.max_decisions  # the limit it was trained with
+    elif name == "retry":
+        manager, max_decisions = RetryManager(), 10  # the learned manager's limit, for a like-for-like row
     else:
         manager, max_decisions = FixedManager(len(options)), 16
     from pathlib import Path

@@ -2,5 +2,6 @@
 
 from hrl.managers.base import Manager
 from hrl.managers.fixed import FixedManager
+from hrl.managers.retry import RetryManager
 
-__all__ = ["FixedManager", "Manager"]
+__all__ = ["FixedManager", "Manager", "RetryManager"]
