@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import functools
 import multiprocessing as mp
+import os
+import time
 import traceback
 from typing import Any, Callable, Optional, Sequence
 
@@ -26,6 +28,10 @@ LEAN_INFO: tuple[str, ...] = (
     "target_bin", "object",
 )
 _BOOL_INFO = frozenset({"reach_eq20", "place_eq21", "object_held", "object_placed", "object_in_hand"})
+#: Seconds a worker polls for its next command before it blocks: waking a blocked process costs
+#: hundreds of microseconds on a virtual machine, while the main process usually answers sooner.
+#: Spinning uses the worker's own core, which is idle then, so it is on only while N <= cores.
+SPIN_S: float = 0.002
 #: Seconds between liveness checks of a worker while waiting for its reply.
 _POLL_S: float = 0.5
 
@@ -43,7 +49,8 @@ def _info_row(info: dict[str, Any]) -> list[float]:
     return [OBJECTS.index(info[k]) if k == "object" else float(info.get(k, np.nan)) for k in LEAN_INFO]
 
 
-def _worker(index: int, env_fn: Callable[[], Any], conn: Any, shm: dict[str, Any], full_info: bool) -> None:
+def _worker(index: int, env_fn: Callable[[], Any], conn: Any, shm: dict[str, Any], full_info: bool,
+            spin_s: float) -> None:
     """Worker loop: build the env, then serve step / reset / call / close commands until close."""
     views = {k: np.frombuffer(v, dtype=dt).reshape(shape) for k, (v, dt, shape) in shm.items()}
     act, obs_b, fin_b = views["actions"][index], views["obs"][index], views["final_obs"][index]
@@ -56,6 +63,10 @@ def _worker(index: int, env_fn: Callable[[], Any], conn: Any, shm: dict[str, Any
     conn.send(("ok", None))
     while True:
         try:
+            if spin_s > 0:  # the next command usually comes within a fraction of a millisecond
+                t_end = time.perf_counter() + spin_s
+                while not conn.poll(0) and time.perf_counter() < t_end:
+                    pass
             cmd, payload = conn.recv()
         except (EOFError, KeyboardInterrupt):
             break
@@ -107,9 +118,13 @@ class PickPlaceVecEnv(gym.vector.VectorEnv):
 
     A worker that dies raises `WorkerDiedError` naming it; an exception inside an env raises
     `WorkerError` with the worker's traceback. Neither hangs.
+
+    `spin_s`: seconds each worker polls for its next command before blocking (default `SPIN_S` when
+    N <= cores, else 0).
     """
 
-    def __init__(self, env_fns: Sequence[Callable[[], Any]], info: str = "lean", context: Optional[str] = None) -> None:
+    def __init__(self, env_fns: Sequence[Callable[[], Any]], info: str = "lean", context: Optional[str] = None,
+                 spin_s: Optional[float] = None) -> None:
         if info not in ("lean", "full"):
             raise ValueError(f"info must be 'lean' or 'full', got {info!r}")
         n = len(env_fns)
@@ -129,12 +144,14 @@ class PickPlaceVecEnv(gym.vector.VectorEnv):
         shm = {k: (ctx.RawArray("b", int(np.prod(shape)) * np.dtype(dt).itemsize), dt, shape)
                for k, (dt, shape) in specs.items()}
         self._views = {k: np.frombuffer(v, dtype=dt).reshape(shape) for k, (v, dt, shape) in shm.items()}
+        if spin_s is None:  # spin only where every worker has a core of its own
+            spin_s = SPIN_S if n <= (os.cpu_count() or 1) else 0.0
         self.closed = False
         self._waiting = False
         self.pipes, self.processes = [], []
         for i, fn in enumerate(env_fns):
             parent, child = ctx.Pipe()
-            p = ctx.Process(target=_worker, args=(i, fn, child, shm, self.full_info), daemon=True,
+            p = ctx.Process(target=_worker, args=(i, fn, child, shm, self.full_info, spin_s), daemon=True,
                             name=f"PickPlaceVecEnv-{i}")
             p.start()
             child.close()

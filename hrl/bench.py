@@ -71,18 +71,25 @@ def bench_sim(steps: int = 1500, vec_sizes: tuple[int, ...] = (1, 2, 4), seed: i
     plain.close()
     fast.close()
     vec: dict[str, float] = {}
-    for n in vec_sizes:
-        v = envs.make_vec("reach", num_envs=n, seed=seed)
-        v.reset(seed=seed)
-        acts = rng.uniform(-1, 1, (64, n, 8)).astype(np.float32)
-        for a in acts[:8]:
-            v.step(a)  # warm up
-        k = max(steps // (2 * n), 64)
-        t0 = time.perf_counter()
-        for i in range(k):
-            v.step(acts[i % 64])
-        vec[str(n)] = n * k / (time.perf_counter() - t0)
-        v.close()
+    rates: dict[int, list[float]] = {n: [] for n in vec_sizes}
+    vecs = {n: envs.make_vec("reach", num_envs=n, seed=seed) for n in vec_sizes}
+    try:
+        acts = {n: rng.uniform(-1, 1, (64, n, 8)).astype(np.float32) for n in vec_sizes}
+        for n, v in vecs.items():
+            v.reset(seed=seed)
+            for a in acts[n][:8]:
+                v.step(a)  # warm up
+        for _ in range(3):  # interleaved rounds, as above: the median of each size
+            for n, v in vecs.items():
+                k = max(steps // (2 * n), 64)
+                t0 = time.perf_counter()
+                for i in range(k):
+                    v.step(acts[n][i % 64])
+                rates[n].append(n * k / (time.perf_counter() - t0))
+    finally:
+        for v in vecs.values():
+            v.close()
+    vec = {str(n): float(np.median(r)) for n, r in rates.items()}
     out["vec_steps_per_s"] = vec
     base = vec[str(vec_sizes[0])] / vec_sizes[0]
     out["vec_scaling_efficiency"] = {k: s / (int(k) * base) for k, s in vec.items()}
