@@ -40,6 +40,7 @@ P_EE = slice(OBS_LAYOUT["s_ee"].start, OBS_LAYOUT["s_ee"].start + 3)
 Q_EE = slice(OBS_LAYOUT["s_ee"].start + 3, OBS_LAYOUT["s_ee"].stop)
 P_PICK = slice(OBS_LAYOUT["s_pick"].start, OBS_LAYOUT["s_pick"].start + 3)
 Q_PICK = slice(OBS_LAYOUT["s_pick"].start + 3, OBS_LAYOUT["s_pick"].stop)
+QDOT = OBS_LAYOUT["qdot"]
 GRIPPER_QPOS = slice(OBS_LAYOUT["gripper"].start, OBS_LAYOUT["gripper"].start + 2)
 
 assert OBS_DIM == 52, "Eq. 9 defines a 52-D state"

@@ -8,7 +8,7 @@ import numpy as np
 
 from envs.predicates import reach_done
 from envs.scene import HORIZON
-from envs.scripted import GRASP_ACTION, pd_action, waypoint
+from envs.scripted import grasp_action, pd_action, waypoint
 
 if TYPE_CHECKING:
     from envs.pick_place_env import PickPlaceEnv
@@ -46,13 +46,17 @@ def run_reach(env: "PickPlaceEnv", policy: Callable[[np.ndarray], np.ndarray] | 
 
 
 def run_grasp(env: "PickPlaceEnv") -> bool:
-    """Section 4.3: joints still, gripper closing at +0.5, until held or the fingers have closed."""
+    """Section 4.3: joints held still (braked), gripper closing at +0.5, until held or the fingers have closed."""
+
+    def act() -> np.ndarray:
+        return grasp_action(env.data.qvel[env.refs.dof_idx], env.torque_scale)
+
     for _ in range(GRASP_STEPS):
-        env.advance(GRASP_ACTION)
+        env.advance(act())
         if env.object_held():
             # a few more steps so that the grip force builds up before the arm moves
             for _ in range(3):
-                env.advance(GRASP_ACTION)
+                env.advance(act())
             return env.object_held()
         if finger_width(env) < CLOSED_WIDTH:
             return False

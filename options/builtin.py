@@ -6,8 +6,8 @@ from typing import Any, Mapping, Optional
 
 import numpy as np
 
-from envs.layout import GRIPPER_QPOS, OBS_LAYOUT, P_EE, P_PICK
-from envs.scripted import GRASP_ACTION
+from envs.layout import GRIPPER_QPOS, OBS_LAYOUT, P_EE, P_PICK, QDOT
+from envs.scripted import grasp_action
 from envs.start_states import CLOSED_WIDTH, GRASP_STEPS
 from options.base import Option, Reason
 from options.policies import Policy, ScriptedRetreat
@@ -65,7 +65,7 @@ class PlaceOption(_PolicyOption):
 
 
 class GraspOption(Option):
-    """Section 4.3: joints still (action 0), gripper closing at +0.5.
+    """Section 4.3: joints held still (braked, `envs.scripted.grasp_action`), gripper closing at +0.5.
 
     Succeeds once robosuite's grasp check has held for `hold_steps` steps (the grip force builds);
     fails when the fingers have closed without the object, or when the budget is spent.
@@ -86,9 +86,10 @@ class GraspOption(Option):
 
     def start(self, env: Any) -> None:
         self._held = 0
+        self._torque_scale = float(env.unwrapped.torque_scale)
 
     def act(self, obs: np.ndarray) -> np.ndarray:
-        return GRASP_ACTION.copy()
+        return grasp_action(obs[QDOT], self._torque_scale)
 
     def termination(self, obs: np.ndarray, info: Mapping[str, Any]) -> Optional[Reason]:
         self._held = self._held + 1 if info.get("object_held") else 0

@@ -34,6 +34,23 @@ def test_grasp_holds_a_can_between_open_fingers(pick_can):
     assert np.linalg.norm(env.observe()[:3] - obs[:3]) < 0.03
 
 
+def test_grasp_brakes_a_moving_arm_to_a_stop(pick_can):
+    """Section 4.3's "joints still": with action 0 the arm coasts on, the grasp action stops it."""
+    from envs.scripted import GRASP_ACTION, grasp_action
+
+    env = pick_can
+    speeds = {}
+    for name in ("zero", "brake"):
+        env.reset(seed=0)
+        for _ in range(4):  # set the arm moving
+            env.advance(np.array([0, 0.6, 0, -0.6, 0, 0.6, 0.6, -1.0]))
+        for _ in range(10):
+            q = env.data.qvel[env.refs.dof_idx]
+            env.advance(GRASP_ACTION if name == "zero" else grasp_action(q, env.torque_scale))
+        speeds[name] = float(np.abs(env.data.qvel[env.refs.dof_idx]).max())
+    assert speeds["brake"] < 0.02 < speeds["zero"], speeds
+
+
 def test_grasp_fails_on_empty_air(pick_can):
     env = pick_can
     env.reset(seed=0)
