@@ -119,10 +119,11 @@ def bench_train(steps: int = 3000, seed: int = 0) -> dict[str, Any]:
     x = rng.normal(size=(5000, 52)).astype(np.float32)
     buf.add_batch(x, rng.uniform(-1, 1, (5000, 8)), rng.normal(size=5000), x, np.zeros(5000), np.zeros(5000))
     ups = _rate(lambda: agent.update(buf.sample(sac.batch_size, rng)), 200)
-    # updates from step 256 on (one batch), so the figure is the steady state, not the random warm-up
-    sac_cfg = SACConfig(torch_threads=1, learning_starts=256, updates_per_step=0.5, update_every=2)
+    # updates from step 256 on (one batch), so the figures are the steady state, not the random warm-up
     e2e = {}
-    for name, env_process in (("overlapped", True), ("sequential", False)):
+    for name, env_process, threads in (("sequential", False, 1), ("sequential_2threads", False, 2),
+                                       ("overlapped", True, 1)):
+        sac_cfg = SACConfig(torch_threads=threads, learning_starts=256, updates_per_step=0.5, update_every=2)
         with tempfile.TemporaryDirectory() as tmp:
             cfg = TrainConfig(steps=steps, checkpoint_every=10**9, log_every=500, env_process=env_process)
             tr = Trainer(cfg, sac_cfg, tmp)
@@ -133,9 +134,12 @@ def bench_train(steps: int = 3000, seed: int = 0) -> dict[str, Any]:
         "robosuite_steps_per_s": ref,
         "env_steps_per_s": ours, "env_ratio": ours / ref,
         "sac_updates_per_s": ups, "sac_updates_ratio": ups / ref,
-        "train_steps_per_s": e2e["overlapped"], "train_ratio": e2e["overlapped"] / ref,
-        "train_sequential_steps_per_s": e2e["sequential"], "train_sequential_ratio": e2e["sequential"] / ref,
-        "train_config": "updates_per_step=0.5, batch 256, 256x256, 1 torch thread, updates from step 256; "
-                        "overlapped: env in a worker process stepping while the learner updates (the default, "
-                        "env_process=True); sequential: env in the learner's process",
+        "train_steps_per_s": e2e["sequential"], "train_ratio": e2e["sequential"] / ref,
+        "train_2threads_steps_per_s": e2e["sequential_2threads"],
+        "train_2threads_ratio": e2e["sequential_2threads"] / ref,
+        "train_overlapped_steps_per_s": e2e["overlapped"], "train_overlapped_ratio": e2e["overlapped"] / ref,
+        "train_config": "updates_per_step=0.5, batch 256, 256x256, updates from step 256; train: 1 torch thread, "
+                        "env in the learner's process (the default); 2threads: the same with 2 torch threads; "
+                        "overlapped: 1 thread, env in a worker process stepping while the learner updates "
+                        "(env_process=True)",
     }

@@ -46,9 +46,11 @@ class TrainConfig:
     """Std of the Gaussian noise added to the scripted actions of the demonstrations (before clipping)."""
     num_envs: int = 1
     """Envs stepped together; more than 1 runs them in worker processes (`envs.make_vec`)."""
-    env_process: bool = True
-    """Step the env(s) in worker processes while this process runs the SAC updates (overlap). False
-    with num_envs 1 steps in this process, one after the other (simpler to debug, slower)."""
+    env_process: bool = False
+    """With num_envs 1: step the env in a worker process while this process runs the SAC updates
+    (overlap; the same weights bit for bit). Off by default: on the 2-core machine here the
+    inter-process wake-ups cost more than the one env step per update that the overlap hides
+    (`hrl bench train`). More than one env always runs in worker processes."""
     log_every: int = 1_000
     """Env steps between TensorBoard scalar writes."""
 
