@@ -296,26 +296,18 @@ class PickPlaceVecEnv(gym.vector.VectorEnv):
 
 
 def make_vec(task: str, *, num_envs: int, seed: Optional[int] = None, object: Optional[str] = None,
-             info: str = "lean", wrapper: Optional[Callable[[Any], Any]] = None, **overrides: Any) -> PickPlaceVecEnv:
+             info: str = "lean", **overrides: Any) -> PickPlaceVecEnv:
     """`num_envs` copies of `envs.make(task, ...)` in worker processes; env i is seeded seed + i.
 
-    `wrapper`, if given, is applied to each env inside its worker (a picklable callable env -> env).
     Overrides must be picklable (module-level functions, not lambdas). Errors in the arguments are
     raised here, before any worker starts.
     """
-    from envs import validate
+    from envs import make, validate
 
     if num_envs < 1:
         raise ValueError(f"num_envs must be >= 1, got {num_envs}")
     validate(task, object, overrides)
-    fns = [functools.partial(_build, task, None if seed is None else seed + i, object, wrapper, overrides)
+    fns = [functools.partial(make, task, seed=None if seed is None else seed + i, object=object, **overrides)
            for i in range(num_envs)]
     return PickPlaceVecEnv(fns, info=info)
 
-
-def _build(task: str, seed: Optional[int], object: Optional[str], wrapper: Optional[Callable[[Any], Any]],
-           overrides: dict[str, Any]) -> Any:
-    from envs import make
-
-    env = make(task, seed=seed, object=object, **overrides)
-    return wrapper(env) if wrapper is not None else env
