@@ -11,7 +11,7 @@ import numpy as np
 from envs import objects as objs
 from envs.predicates import place_done, reach_done
 from envs.layout import ACT_DIM, OBS_DIM, OBS_LAYOUT, P_EE, P_PICK
-from envs.rewards import PLACE_WEIGHTS, REACH_WEIGHTS, energy_forces, reward_terms, yaw_term
+from envs.rewards import PLACE_WEIGHTS, REACH_WEIGHTS, YAW_SHAPES, energy_forces, reward_terms, yaw_term
 from envs.fast import FastStepper, fast_reset
 from envs.scene import HORIZON, TORQUE_SCALE, make_pick_place, reseed
 from envs.scripted import ArmRefs, yaw_error
@@ -60,6 +60,7 @@ class PickPlaceEnv(gym.Env):
         max_start_tries: int = 20,
         fast: bool = True,
         yaw_weight: float = 0.0,
+        yaw_shape: str = "sin2",
     ) -> None:
         self.task = task
         self.fixed_object = object
@@ -69,10 +70,13 @@ class PickPlaceEnv(gym.Env):
         self.torque_scale = torque_scale
         self.require_held = require_held
         if yaw_weight < 0:
-            raise ValueError(f"yaw_weight must be >= 0 (the term is -yaw_weight * sin^2), got {yaw_weight}")
+            raise ValueError(f"yaw_weight must be >= 0 (the term is -yaw_weight * f(yaw error)), got {yaw_weight}")
+        if yaw_shape not in YAW_SHAPES:
+            raise ValueError(f"unknown yaw_shape {yaw_shape!r}; choose one of {', '.join(YAW_SHAPES)}")
         #: Weight of the grasp-alignment term `envs.rewards.yaw_term` while the goal is P_pick;
         #: 0 (the default) is the paper's reward, Eq. 12-18 only.
         self.yaw_weight = float(yaw_weight)
+        self.yaw_shape = yaw_shape
         self.max_start_tries = max_start_tries
         self._start_state = start_state
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(OBS_DIM,), dtype=np.float32)
@@ -215,7 +219,7 @@ class PickPlaceEnv(gym.Env):
         forces = energy_forces(self.data.actuator_force, self._arm_act_idx, self._finger_act_idx)
         terms = reward_terms(obs[P_EE], p_goal, forces, weights)
         if self.yaw_weight > 0 and weights is REACH_WEIGHTS:
-            terms["r_yaw"] = yaw_term(self.grasp_yaw_error(), self.yaw_weight)
+            terms["r_yaw"] = yaw_term(self.grasp_yaw_error(), self.yaw_weight, self.yaw_shape)
         info["reward_terms"] = terms
         info["dist_to_goal"] = float(np.linalg.norm(obs[P_EE] - p_goal))
         if self.task == "reach":

@@ -41,19 +41,33 @@ def reward_terms(p_ee: np.ndarray, p_goal: np.ndarray, forces: np.ndarray, w: Re
     }
 
 
-def yaw_term(yaw_error: float, weight: float) -> float:
-    """Grasp-alignment term r_yaw = -weight * sin^2(e) (not in the paper; off when weight is 0).
+#: Shapes of the grasp-alignment term: "sin2" = sin^2(e); "abs" = |e| / (pi/2), e wrapped to [-pi/2, pi/2].
+YAW_SHAPES: tuple[str, ...] = ("sin2", "abs")
+
+
+def yaw_term(yaw_error: float, weight: float, shape: str = "sin2") -> float:
+    """Grasp-alignment term r_yaw = -weight * f(e) (not in the paper; off when weight is 0).
 
     Eq. 12-18 reward only the position of the grip site, but a two-finger hand reaches the grasp
     point of a box (the cereal) only with its fingers across the box's narrow side: turned the other
-    way they land on its top, 4-5 cm above P_pick, and Eq. 20 is never met. sin^2 is zero when the
-    closing axis matches the grasp yaw, and the same under the hand's half-turn symmetry.
+    way they land on its top, 4-5 cm above P_pick, and Eq. 20 is never met. Both shapes are zero
+    when the closing axis matches the grasp yaw, one at a quarter turn, and the same under the hand's
+    half-turn symmetry. "sin2" (f = sin^2 e) is flat at both ends: near 0 a 15 degree error costs
+    only 7% of the weight, and near 90 degrees turning either way gains almost nothing, which is
+    where the failures of the sin2-trained reach sit (hands 70-88 degrees off). "abs"
+    (f = |e| / (pi/2)) has the same slope everywhere.
 
     Args:
         yaw_error: the closing axis's yaw minus the grasp yaw (rad), see `envs.scripted.yaw_error`.
         weight: >= 0; the term lies in [-weight, 0] per step.
+        shape: one of YAW_SHAPES.
     """
-    return float(-weight * np.sin(yaw_error) ** 2)
+    if shape == "sin2":
+        return float(-weight * np.sin(yaw_error) ** 2)
+    if shape == "abs":
+        e = (yaw_error + np.pi / 2) % np.pi - np.pi / 2
+        return float(-weight * abs(e) / (np.pi / 2))
+    raise ValueError(f"unknown yaw shape {shape!r}; choose one of {', '.join(YAW_SHAPES)}")
 
 
 def energy_forces(actuator_force: np.ndarray, arm_idx: np.ndarray, finger_idx: np.ndarray) -> np.ndarray:

@@ -97,8 +97,26 @@ def bench_sim(steps: int = 1500, vec_sizes: tuple[int, ...] = (1, 2, 4), seed: i
     return out
 
 
-def bench_train(steps: int = 3000, seed: int = 0) -> dict[str, Any]:
-    """Reference robosuite stepping, our env, SAC updates/s and end-to-end training steps/s, in one run."""
+#: End-to-end training variants of `bench_train`: name -> (SAC overrides, torch threads, env_process).
+#: "recipe" is the shipped reach recipe (scripts/configs/reach_yaw_bc.json): batch 256, 2 updates every
+#: 4 env steps. "utd025" keeps the batch and halves the update frequency (1 update every 4 steps).
+TRAIN_VARIANTS: dict[str, tuple[dict[str, Any], int, bool]] = {
+    "recipe": ({"updates_per_step": 0.5, "update_every": 2}, 1, False),
+    "recipe_2threads": ({"updates_per_step": 0.5, "update_every": 2}, 2, False),
+    "recipe_overlapped": ({"updates_per_step": 0.5, "update_every": 2}, 1, True),
+    "utd025": ({"updates_per_step": 0.25, "update_every": 4}, 1, False),
+    "utd025_overlapped": ({"updates_per_step": 0.25, "update_every": 4}, 1, True),
+}
+
+
+def bench_train(steps: int = 3000, seed: int = 0, variants: tuple[str, ...] = tuple(TRAIN_VARIANTS)) -> dict[str, Any]:
+    """Reference robosuite stepping, our env, SAC updates/s and end-to-end training steps/s, in one run.
+
+    The reference is measured before and after the training variants and averaged (the machine
+    drifts); every ratio divides by that mean. Training variants (`TRAIN_VARIANTS`) run `steps` env
+    steps each with updates from step 256 on (one batch), so the figures are the steady state, not
+    the random warm-up. "overlapped" steps the env in a worker process while the learner updates.
+    """
     import tempfile
 
     import envs
@@ -106,10 +124,13 @@ def bench_train(steps: int = 3000, seed: int = 0) -> dict[str, Any]:
     from hrl.train.config import TrainConfig
     from hrl.train.sac_trainer import Trainer
 
+    unknown = sorted(set(variants) - set(TRAIN_VARIANTS))
+    if unknown:
+        raise ValueError(f"unknown training variants {unknown}; choose from {', '.join(TRAIN_VARIANTS)}")
     rng = np.random.default_rng(seed)
     plain = envs.make("reach", seed=seed, fast=False)
     plain.reset(seed=seed)
-    ref = _rate(_stepper(plain, rng, full=False), 600)
+    ref_before = _rate(_stepper(plain, rng, full=False), 600)
     fast = envs.make("reach", seed=seed)
     fast.reset(seed=seed)
     ours = _rate(_stepper(fast, rng, full=True), 1500)
@@ -119,27 +140,30 @@ def bench_train(steps: int = 3000, seed: int = 0) -> dict[str, Any]:
     x = rng.normal(size=(5000, 52)).astype(np.float32)
     buf.add_batch(x, rng.uniform(-1, 1, (5000, 8)), rng.normal(size=5000), x, np.zeros(5000), np.zeros(5000))
     ups = _rate(lambda: agent.update(buf.sample(sac.batch_size, rng)), 200)
-    # updates from step 256 on (one batch), so the figures are the steady state, not the random warm-up
-    e2e = {}
-    for name, env_process, threads in (("sequential", False, 1), ("sequential_2threads", False, 2),
-                                       ("overlapped", True, 1)):
-        sac_cfg = SACConfig(torch_threads=threads, learning_starts=256, updates_per_step=0.5, update_every=2)
+    e2e: dict[str, float] = {}
+    for name in variants:
+        overrides, threads, env_process = TRAIN_VARIANTS[name]
+        sac_cfg = SACConfig(torch_threads=threads, learning_starts=256, **overrides)
         with tempfile.TemporaryDirectory() as tmp:
             cfg = TrainConfig(steps=steps, checkpoint_every=10**9, log_every=500, env_process=env_process)
             tr = Trainer(cfg, sac_cfg, tmp)
             t0 = time.perf_counter()
             tr.train()
             e2e[name] = steps / (time.perf_counter() - t0)
+    import torch
+
+    torch.set_num_threads(1)
+    ref_after = _rate(_stepper(plain, rng, full=False), 600)
+    ref = (ref_before + ref_after) / 2
     return {
         "robosuite_steps_per_s": ref,
+        "robosuite_before_after": [ref_before, ref_after],
         "env_steps_per_s": ours, "env_ratio": ours / ref,
         "sac_updates_per_s": ups, "sac_updates_ratio": ups / ref,
-        "train_steps_per_s": e2e["sequential"], "train_ratio": e2e["sequential"] / ref,
-        "train_2threads_steps_per_s": e2e["sequential_2threads"],
-        "train_2threads_ratio": e2e["sequential_2threads"] / ref,
-        "train_overlapped_steps_per_s": e2e["overlapped"], "train_overlapped_ratio": e2e["overlapped"] / ref,
-        "train_config": "updates_per_step=0.5, batch 256, 256x256, updates from step 256; train: 1 torch thread, "
-                        "env in the learner's process (the default); 2threads: the same with 2 torch threads; "
-                        "overlapped: 1 thread, env in a worker process stepping while the learner updates "
-                        "(env_process=True)",
+        "train_steps_per_s": e2e,
+        "train_ratio": {k: v / ref for k, v in e2e.items()},
+        "train_variants": {k: dict(TRAIN_VARIANTS[k][0], torch_threads=TRAIN_VARIANTS[k][1],
+                                   env_process=TRAIN_VARIANTS[k][2]) for k in variants},
+        "train_config": "batch 256, 256x256 critics with LayerNorm, updates from step 256; env_process: the env "
+                        "steps in a worker process while the learner updates",
     }

@@ -62,6 +62,12 @@ def test_yaw_weight_adds_the_alignment_term_to_the_reach_reward():
     assert reward == pytest.approx(sum(info["reward_terms"].values()))
     with pytest.raises(ValueError, match="yaw_weight must be >= 0"):
         envs.make("reach", yaw_weight=-1.0)
+    env = envs.make("reach", seed=0, object="cereal", yaw_weight=0.1, yaw_shape="abs")
+    env.reset(seed=2)
+    _, _, _, _, info = env.step(np.zeros(8, dtype=np.float32))
+    assert info["reward_terms"]["r_yaw"] == pytest.approx(-0.1 * abs(env.grasp_yaw_error()) / (np.pi / 2))
+    with pytest.raises(ValueError, match="unknown yaw_shape 'cube'"):
+        envs.make("reach", yaw_shape="cube")
 
 
 def test_same_seed_same_trajectory():

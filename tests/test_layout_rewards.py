@@ -92,3 +92,15 @@ def test_release_point_is_the_centre_when_reachable_and_pulled_in_otherwise():
     p = release_point(lo, hi, base, 0.8)
     assert np.linalg.norm(p[:2] - base) < 0.86 and np.linalg.norm(p[:2] - base) >= MAX_REACH_XY
     assert np.all(p[:2] >= lo + RELEASE_MARGIN - 1e-9) and np.all(p[:2] <= hi - RELEASE_MARGIN + 1e-9)
+
+
+def test_abs_yaw_term_has_the_same_slope_at_every_error():
+    assert yaw_term(0.0, 0.1, "abs") == 0.0
+    assert yaw_term(np.pi / 2, 0.1, "abs") == pytest.approx(-0.1)
+    # Linear: a 30-degree step costs the same near alignment and near a quarter turn (sin^2 does not).
+    near0 = yaw_term(np.pi / 6, 0.1, "abs") - yaw_term(0.0, 0.1, "abs")
+    near90 = yaw_term(np.pi / 2, 0.1, "abs") - yaw_term(np.pi / 3, 0.1, "abs")
+    assert near0 == pytest.approx(near90)
+    assert yaw_term(np.pi / 6 + np.pi, 0.1, "abs") == pytest.approx(yaw_term(-np.pi / 6, 0.1, "abs"))
+    with pytest.raises(ValueError, match="unknown yaw shape"):
+        yaw_term(0.1, 0.1, "cube")

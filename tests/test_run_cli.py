@@ -46,3 +46,9 @@ def test_run_and_eval_log_one_mcap_per_episode(tmp_path):
                      "--log-mcap", str(tmp_path / "e")]) == 0
     rep = read_report(tmp_path / "e" / "ep_000000.mcap")
     assert rep.complete and rep.timeline()[0][0] == "reach" and rep.timeline()[0][3] == "success"
+
+
+def test_bench_train_rejects_an_unknown_variant(capsys):
+    assert hrl_main(["bench", "train", "--variants", "recipe,warp"]) == 2
+    err = capsys.readouterr().err
+    assert "unknown training variants ['warp']" in err and "utd025" in err

@@ -1,7 +1,8 @@
 """Benchmarks, each reported as a ratio to plain robosuite stepping measured in the same run.
 
   sim    robosuite env.step (reference), our fast env, the physics limit (raw mj_step), vector envs
-  train  reference, our env, SAC updates/s, end-to-end SAC training steps/s
+  train  reference, our env, SAC updates/s, end-to-end SAC training steps/s for several
+         update-frequency / thread / overlap variants (`hrl.bench.TRAIN_VARIANTS`)
 """
 
 from __future__ import annotations
@@ -18,6 +19,8 @@ HELP = "benchmark simulation or training speed as ratios to plain robosuite (sam
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("what", choices=("sim", "train"), help="which benchmark")
     p.add_argument("--steps", type=int, default=None, help="control steps per measurement")
+    p.add_argument("--variants", default=None, metavar="A,B",
+                   help="train only: comma-separated training variants (default all; see hrl.bench.TRAIN_VARIANTS)")
     p.add_argument("--json", default=None, metavar="FILE", help="also write the figures as JSON")
 
 
@@ -27,7 +30,10 @@ def main(args: argparse.Namespace) -> int:
     if args.what == "sim":
         res = bench_sim(**({"steps": args.steps} if args.steps else {}))
     else:
-        res = bench_train(**({"steps": args.steps} if args.steps else {}))
+        kw: dict = {"steps": args.steps} if args.steps else {}
+        if args.variants:
+            kw["variants"] = tuple(v.strip() for v in args.variants.split(",") if v.strip())
+        res = bench_train(**kw)
     for k, v in res.items():
         if isinstance(v, dict):
             print(f"{k:>38}: " + "  ".join(f"N={n}: {x:.2f}" for n, x in v.items()))

@@ -30,8 +30,10 @@ class TrainConfig:
     success_bonus: float = 0.0
     """Reward added on the step that meets the option's termination set (Eq. 20/21); 0 is the paper's reward."""
     yaw_weight: float = 0.0
-    """reach only: weight of the grasp-alignment term -w * sin^2(yaw error) (`envs.rewards.yaw_term`);
+    """reach only: weight of the grasp-alignment term -w * f(yaw error) (`envs.rewards.yaw_term`);
     0 is the paper's reward. Without it the fingers land on top of the cereal box in a third of its episodes."""
+    yaw_shape: str = "sin2"
+    """reach only: shape of that term, "sin2" or "abs" (-w * |e| / (pi/2), the same slope at every error)."""
     object: Optional[str] = None
     """Fix the object (milk, bread, cereal, can); None draws one per episode as the paper does."""
     reach_checkpoint: Optional[str] = None
@@ -57,6 +59,10 @@ class TrainConfig:
     def __post_init__(self) -> None:
         if self.option not in OPTIONS:
             raise ValueError(f"unknown option {self.option!r}; choose one of {', '.join(OPTIONS)}")
+        from envs.rewards import YAW_SHAPES
+
+        if self.yaw_shape not in YAW_SHAPES:
+            raise ValueError(f"unknown yaw_shape {self.yaw_shape!r}; choose one of {', '.join(YAW_SHAPES)}")
         if min(self.steps, self.checkpoint_every, self.keep_checkpoints, self.num_envs) < 1:
             raise ValueError("steps, checkpoint_every, keep_checkpoints and num_envs must be >= 1")
 

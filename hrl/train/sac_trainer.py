@@ -48,6 +48,7 @@ def option_env_kwargs(cfg: TrainConfig) -> dict[str, Any]:
     kw: dict[str, Any] = {"seed": cfg.seed, "object": cfg.object}
     if cfg.option == "reach" and cfg.yaw_weight:
         kw["yaw_weight"] = cfg.yaw_weight
+        kw["yaw_shape"] = cfg.yaw_shape
     if cfg.option == "place":
         kw.update(start_state=ReachThenGrasp(cfg.reach_checkpoint, grasp=cfg.place_with_object),
                   require_held=cfg.place_with_object)
