@@ -53,15 +53,15 @@ class SACAgent:
     def update_obs_stats(self, obs: np.ndarray) -> None:
         """Fold collected observations (N, obs_dim) into the normalizer; the trainer calls it per env step."""
         if self.cfg.normalize_obs:
-            self.obs_rms.update(torch.as_tensor(np.asarray(obs, dtype=np.float32), device=self.device))
+            self.obs_rms.update(np.asarray(obs, dtype=np.float32))
 
-    @torch.no_grad()
+    @torch.inference_mode()
     def act(self, obs: np.ndarray, deterministic: bool = False) -> np.ndarray:
         """obs (N, obs_dim) or (obs_dim,) -> float32 actions (N, act_dim) or (act_dim,) in [-1, 1]."""
         x = torch.as_tensor(np.asarray(obs, dtype=np.float32), device=self.device)
         single = x.ndim == 1
         x = self.normalize(x.reshape(-1, self.obs_dim))
-        a = self.actor.deterministic(x) if deterministic else self.actor.sample(x, self.generator)[0]
+        a = self.actor.deterministic(x) if deterministic else self.actor.sample_action(x, self.generator)
         a = a.cpu().numpy()
         return a[0] if single else a
 
