@@ -32,6 +32,14 @@ def _xyzw(wxyz: np.ndarray) -> np.ndarray:
     return np.array([wxyz[1], wxyz[2], wxyz[3], wxyz[0]])
 
 
+#: Outcomes of `PickPlaceEnv.object_state`, and its thresholds.
+OBJECT_STATES: tuple[str, ...] = ("placed", "upright", "toppled", "floor")
+FLOOR_DROP: float = 0.1
+"""m below the bins' base: the object has left the table."""
+TOPPLE_DEG: float = 45.0
+"""Tilt of the object's z axis from vertical (degrees) above which it counts as toppled."""
+
+
 class PickPlaceEnv(gym.Env):
     """robosuite PickPlace with the Panda under joint-torque control, one object at a time.
 
@@ -170,6 +178,20 @@ class PickPlaceEnv(gym.Env):
     def object_placed(self) -> bool:
         """robosuite's success check: the object is inside its target bin and the gripper is away from it."""
         return bool(self.robosuite._check_success())
+
+    def object_state(self) -> str:
+        """Where the object lies now, one of OBJECT_STATES (for failure breakdowns).
+
+        "placed": robosuite's success check; "floor": its centre more than FLOOR_DROP below the bins'
+        base (off the table, out of the arm's reach); "toppled": its local z axis more than
+        TOPPLE_DEG from vertical (a lying cereal box is wider than the open gripper); else "upright".
+        """
+        if self.object_placed():
+            return "placed"
+        if self.data.xpos[self._obj_body][2] < self._bin_base_z - FLOOR_DROP:
+            return "floor"
+        up = self.data.xmat[self._obj_body].reshape(3, 3)[2, 2]  # world z of the object's z axis
+        return "toppled" if up < np.cos(np.radians(TOPPLE_DEG)) else "upright"
 
     def goal(self, held: bool) -> tuple[np.ndarray, Any]:
         """Eq. 16-17: the goal position and weights for this task (pick_place switches once held)."""

@@ -30,6 +30,7 @@ class EpisodeResult:
     grasp: bool = False  # the grasp option ended in success (object held)
     place_eq21: bool = False  # the place option ended in success (Eq. 21)
     dropped: bool = False  # the object left the hand after a successful grasp, before release
+    end_state: str = ""  # where the object lies at the end: envs.pick_place_env.OBJECT_STATES
 
     @property
     def switches(self) -> int:
@@ -79,6 +80,8 @@ def run_episode(
         if r.terminated or r.truncated:
             break
     res.object_placed = bool(base.object_placed())
+    state = getattr(base, "object_state", None)  # fake envs in unit tests may lack it
+    res.end_state = state() if state is not None else ("placed" if res.object_placed else "")
     return res
 
 

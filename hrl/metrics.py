@@ -24,6 +24,14 @@ def rates(results: Sequence[EpisodeResult]) -> dict[str, float]:
     return {k: sum(bool(getattr(r, a)) for r in results) / n for k, a in RATE_KEYS.items()}
 
 
+def end_states(results: Sequence[EpisodeResult]) -> dict[str, float]:
+    """Fraction of episodes by where the object lay at the end (placed, upright, toppled, floor)."""
+    from envs.pick_place_env import OBJECT_STATES
+
+    n = max(len(results), 1)
+    return {k: sum(r.end_state == k for r in results) / n for k in OBJECT_STATES}
+
+
 def summarize(manager: str, seed: int, results: Sequence[EpisodeResult], wall_s: float) -> dict[str, Any]:
     """The documented JSON of `hrl run`."""
     objects = sorted({r.object for r in results})
@@ -33,6 +41,7 @@ def summarize(manager: str, seed: int, results: Sequence[EpisodeResult], wall_s:
         "seed": seed,
         "rates": rates(results),
         "per_object": {o: dict(rates([r for r in results if r.object == o]), episodes=sum(r.object == o for r in results)) for o in objects},
+        "end_states": end_states(results),
         "mean_steps": float(np.mean([r.steps for r in results])) if results else 0.0,
         "mean_switches": float(np.mean([r.switches for r in results])) if results else 0.0,
         "wall_s": wall_s,
@@ -51,6 +60,11 @@ def format_table(rows: Sequence[dict[str, Any]]) -> str:
             f"{r['object_placed']:>8.1%}{r['dropped']:>9.1%}{s['mean_steps']:>8.1f}{s['mean_switches']:>8.2f}"
             f"{s['episodes'] / max(s['wall_s'], 1e-9):>7.2f}"
         )
+    lines.append("")
+    lines.append("object at the end (a failure's cause: toppled and floor cannot be picked again by the top-down grasp)")
+    for s in rows:
+        if "end_states" in s:
+            lines.append(f"{s['manager']:<10}" + "  ".join(f"{k} {v:.1%}" for k, v in s["end_states"].items()))
     lines.append("")
     lines.append(f"{'manager':<10}{'object':<8}{'episodes':>9}{'reach':>8}{'grasp':>8}{'place':>8}{'placed':>8}{'dropped':>9}")
     for s in rows:

@@ -136,3 +136,21 @@ def test_terminated_and_truncated_stay_apart():
     assert flags[-1] == (False, True) and all(f == (False, False) for f in flags[:-1])
     with pytest.raises(RuntimeError, match="reset"):
         env.step(np.zeros(8))
+
+
+def test_object_state_tells_upright_toppled_and_floor():
+    import mujoco
+
+    env = envs.make("pick_place", seed=0, object="cereal")
+    env.reset(seed=1)
+    u = env.unwrapped
+    assert u.object_state() == "upright"
+    rs = u.robosuite
+    adr = u.model.joint(rs.objects[rs.object_id].joints[0]).qposadr[0]
+    pos = u.data.qpos[adr:adr + 3].copy()
+    u.data.qpos[adr + 3:adr + 7] = [np.cos(np.pi / 4), np.sin(np.pi / 4), 0.0, 0.0]  # 90 degrees about x
+    mujoco.mj_forward(u.model, u.data)
+    assert u.object_state() == "toppled"
+    u.data.qpos[adr:adr + 3] = [pos[0], pos[1], 0.3]
+    mujoco.mj_forward(u.model, u.data)
+    assert u.object_state() == "floor"
