@@ -36,7 +36,7 @@ def main(args: argparse.Namespace) -> int:
         res = bench_train(**kw)
     for k, v in res.items():
         if isinstance(v, dict):
-            print(f"{k:>38}: " + "  ".join(f"N={n}: {x:.2f}" for n, x in v.items()))
+            print(f"{k:>38}: " + "  ".join(f"{n}: {_fmt(x)}" for n, x in v.items()))
         elif isinstance(v, float):
             print(f"{k:>38}: {v:.2f}")
         else:
@@ -45,3 +45,12 @@ def main(args: argparse.Namespace) -> int:
         write_text_atomic(args.json, json.dumps(res, indent=2) + "\n")
         print(f"wrote {args.json}")
     return 0
+
+
+def _fmt(x: object) -> str:
+    """2 decimals for numbers, `k=v` pairs for a dict (a variant's settings), str otherwise."""
+    if isinstance(x, float):
+        return f"{x:.2f}"
+    if isinstance(x, dict):
+        return "(" + ", ".join(f"{k}={v}" for k, v in x.items()) + ")"
+    return str(x)
