@@ -33,7 +33,9 @@ def _xyzw(wxyz: np.ndarray) -> np.ndarray:
 
 
 #: Outcomes of `PickPlaceEnv.object_state`, and its thresholds.
-OBJECT_STATES: tuple[str, ...] = ("placed", "upright", "toppled", "floor")
+OBJECT_STATES: tuple[str, ...] = ("placed", "upright", "toppled", "floor", "moving")
+MOVING_SPEED: float = 0.05
+"""m/s: an object faster than this is still falling or sliding (an episode that ended mid-drop)."""
 FLOOR_DROP: float = 0.1
 """m below the bins' base: the object has left the table."""
 TOPPLE_DEG: float = 45.0
@@ -184,10 +186,13 @@ class PickPlaceEnv(gym.Env):
 
         "placed": robosuite's success check; "floor": its centre more than FLOOR_DROP below the bins'
         base (off the table, out of the arm's reach); "toppled": its local z axis more than
-        TOPPLE_DEG from vertical (a lying cereal box is wider than the open gripper); else "upright".
+        TOPPLE_DEG from vertical (a lying cereal box is wider than the open gripper); "moving":
+        faster than MOVING_SPEED (still falling: not yet any of those); else "upright".
         """
         if self.object_placed():
             return "placed"
+        if np.linalg.norm(self.data.cvel[self._obj_body][3:]) > MOVING_SPEED:
+            return "moving"
         if self.data.xpos[self._obj_body][2] < self._bin_base_z - FLOOR_DROP:
             return "floor"
         up = self.data.xmat[self._obj_body].reshape(3, 3)[2, 2]  # world z of the object's z axis

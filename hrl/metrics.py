@@ -25,7 +25,7 @@ def rates(results: Sequence[EpisodeResult]) -> dict[str, float]:
 
 
 def end_states(results: Sequence[EpisodeResult]) -> dict[str, float]:
-    """Fraction of episodes by where the object lay at the end (placed, upright, toppled, floor)."""
+    """Fraction of episodes by where the object lay at the end (placed, upright, toppled, floor, moving)."""
     from envs.pick_place_env import OBJECT_STATES
 
     n = max(len(results), 1)

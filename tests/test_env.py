@@ -154,3 +154,7 @@ def test_object_state_tells_upright_toppled_and_floor():
     u.data.qpos[adr:adr + 3] = [pos[0], pos[1], 0.3]
     mujoco.mj_forward(u.model, u.data)
     assert u.object_state() == "floor"
+    dof = u.model.joint(rs.objects[rs.object_id].joints[0]).dofadr[0]
+    u.data.qvel[dof:dof + 3] = [0.0, 0.0, -1.0]  # falling at 1 m/s
+    mujoco.mj_forward(u.model, u.data)
+    assert u.object_state() == "moving"

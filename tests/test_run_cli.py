@@ -14,7 +14,7 @@ def test_run_fixed_scripted_writes_the_documented_json(tmp_path, capsys):
     assert res["manager"] == "fixed" and res["episodes"] == 2 and res["seed"] == 4
     assert set(res["rates"]) == {"reach_eq20", "grasp", "place_eq21", "object_placed", "dropped"}
     assert set(res["per_object"]) == {"can"}
-    assert set(res["end_states"]) == {"placed", "upright", "toppled", "floor"}
+    assert set(res["end_states"]) == {"placed", "upright", "toppled", "floor", "moving"}
     assert sum(res["end_states"].values()) == 1.0 and res["end_states"]["placed"] == res["rates"]["object_placed"]
     assert res["mean_switches"] >= 1 and res["mean_steps"] > 0
     text = capsys.readouterr().out
