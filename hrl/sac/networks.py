@@ -55,9 +55,7 @@ class Actor(nn.Module):
         log pi(a|s) (B,) in nats, including the tanh change of variables:
         log pi(a|s) = sum_i [log N(u_i; mean_i, std_i) - log(1 - tanh(u_i)^2)].
         """
-        mean, log_std = self(obs)
-        eps = torch.randn(mean.shape, generator=generator, device=mean.device, dtype=mean.dtype)
-        u = mean + log_std.exp() * eps
+        u, eps, log_std = self._draw(obs, generator)
         gauss = -0.5 * eps.pow(2) - log_std - 0.5 * math.log(2.0 * math.pi)  # (u - mean) / std == eps
         # log(1 - tanh(u)^2) = 2 (log 2 - u - softplus(-2u)): exact and stable, no epsilon (SAC paper App. C).
         log_det = 2.0 * (math.log(2.0) - u - F.softplus(-2.0 * u))
@@ -65,9 +63,13 @@ class Actor(nn.Module):
 
     def sample_action(self, obs: torch.Tensor, generator: Optional[torch.Generator] = None) -> torch.Tensor:
         """`sample`'s action alone (B, act_dim), from the same eps draw, without the log-density (acting)."""
+        return torch.tanh(self._draw(obs, generator)[0])
+
+    def _draw(self, obs: torch.Tensor, generator: Optional[torch.Generator]) -> tuple[torch.Tensor, ...]:
+        """Pre-squash sample u = mean + std * eps, with eps ~ N(0, I) and log_std; each (B, act_dim)."""
         mean, log_std = self(obs)
         eps = torch.randn(mean.shape, generator=generator, device=mean.device, dtype=mean.dtype)
-        return torch.tanh(mean + log_std.exp() * eps)
+        return mean + log_std.exp() * eps, eps, log_std
 
 
 class EnsembleQ(nn.Module):
@@ -133,18 +135,18 @@ class RunningMeanStd(nn.Module):
     def update(self, x: torch.Tensor | np.ndarray) -> None:
         """Fold a batch x (N, dim) into the statistics.
 
-        On the CPU the arithmetic runs in NumPy on views of the buffers: the trainer calls this once
-        per env step with one row, where a dozen small torch ops cost ~0.4 ms and NumPy ~0.03 ms.
+        The arithmetic runs in NumPy, on views of the buffers on the CPU (copied back elsewhere): the
+        trainer calls this once per env step with one row, where a dozen small torch ops cost ~0.4 ms
+        and NumPy ~0.03 ms.
         """
-        if self.mean.device.type != "cpu":
-            self._update_torch(torch.as_tensor(x, device=self.mean.device))
-            return
-        xs = (x.detach().numpy() if isinstance(x, torch.Tensor) else np.asarray(x))
+        xs = x.detach().cpu().numpy() if isinstance(x, torch.Tensor) else np.asarray(x)
         xs = xs.astype(np.float64, copy=False).reshape(-1, self.mean.numel())
         n = float(xs.shape[0])
         if n == 0:
             return
-        mean, var, count = self.mean.numpy(), self.var.numpy(), self.count.numpy()
+        bufs = (self.mean, self.var, self.count)
+        on_cpu = self.mean.device.type == "cpu"
+        mean, var, count = (b.numpy() if on_cpu else b.cpu().numpy() for b in bufs)
         b_mean, b_var = xs.mean(0), xs.var(0)
         total = float(count) + n
         delta = b_mean - mean
@@ -152,20 +154,9 @@ class RunningMeanStd(nn.Module):
         mean += delta * n / total
         var[...] = m2 / total
         count[...] = total
-
-    def _update_torch(self, x: torch.Tensor) -> None:
-        """`update` in torch ops (non-CPU devices), the same formula."""
-        x = x.to(torch.float64).reshape(-1, self.mean.numel())
-        n = float(x.shape[0])
-        if n == 0:
-            return
-        b_mean, b_var = x.mean(0), x.var(0, unbiased=False)
-        total = self.count + n
-        delta = b_mean - self.mean
-        m2 = self.var * self.count + b_var * n + delta.pow(2) * self.count * n / total
-        self.mean += delta * n / total
-        self.var.copy_(m2 / total)
-        self.count.copy_(total)
+        if not on_cpu:
+            for b, v in zip(bufs, (mean, var, count)):
+                b.copy_(torch.from_numpy(v))
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """(x - mean) / sqrt(var + eps), clipped to [-clip, clip]; same shape and dtype as x."""
