@@ -11,7 +11,7 @@ import numpy as np
 from envs import objects as objs
 from envs.predicates import place_done, reach_done
 from envs.layout import ACT_DIM, OBS_DIM, OBS_LAYOUT, P_EE, P_PICK
-from envs.rewards import PLACE_WEIGHTS, REACH_WEIGHTS, YAW_SHAPES, energy_forces, reward_terms, yaw_term
+from envs.rewards import PLACE_WEIGHTS, REACH_WEIGHTS, check_yaw_shape, energy_forces, reward_terms, yaw_term
 from envs.fast import FastStepper, fast_reset
 from envs.scene import HORIZON, TORQUE_SCALE, make_pick_place, reseed
 from envs.scripted import ArmRefs, yaw_error
@@ -81,12 +81,10 @@ class PickPlaceEnv(gym.Env):
         self.require_held = require_held
         if yaw_weight < 0:
             raise ValueError(f"yaw_weight must be >= 0 (the term is -yaw_weight * f(yaw error)), got {yaw_weight}")
-        if yaw_shape not in YAW_SHAPES:
-            raise ValueError(f"unknown yaw_shape {yaw_shape!r}; choose one of {', '.join(YAW_SHAPES)}")
         #: Weight of the grasp-alignment term `envs.rewards.yaw_term` while the goal is P_pick;
         #: 0 (the default) is the paper's reward, Eq. 12-18 only.
         self.yaw_weight = float(yaw_weight)
-        self.yaw_shape = yaw_shape
+        self.yaw_shape = check_yaw_shape(yaw_shape)
         self.max_start_tries = max_start_tries
         self._start_state = start_state
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(OBS_DIM,), dtype=np.float32)

@@ -45,6 +45,13 @@ def reward_terms(p_ee: np.ndarray, p_goal: np.ndarray, forces: np.ndarray, w: Re
 YAW_SHAPES: tuple[str, ...] = ("sin2", "abs")
 
 
+def check_yaw_shape(shape: str) -> str:
+    """`shape` if it is one of YAW_SHAPES, else a ValueError naming the choices (configs, env kwargs)."""
+    if shape not in YAW_SHAPES:
+        raise ValueError(f"unknown yaw_shape {shape!r}; choose one of {', '.join(YAW_SHAPES)}")
+    return shape
+
+
 def yaw_term(yaw_error: float, weight: float, shape: str = "sin2") -> float:
     """Grasp-alignment term r_yaw = -weight * f(e) (not in the paper; off when weight is 0).
 

@@ -152,7 +152,7 @@ def bench_train(steps: int = 3000, seed: int = 0, variants: tuple[str, ...] = tu
             e2e[name] = steps / (time.perf_counter() - t0)
     import torch
 
-    torch.set_num_threads(1)
+    torch.set_num_threads(1)  # the 2-thread variant set it process-wide; measure the reference as before
     ref_after = _rate(_stepper(plain, rng, full=False), 600)
     ref = (ref_before + ref_after) / 2
     return {

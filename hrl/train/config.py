@@ -59,10 +59,9 @@ class TrainConfig:
     def __post_init__(self) -> None:
         if self.option not in OPTIONS:
             raise ValueError(f"unknown option {self.option!r}; choose one of {', '.join(OPTIONS)}")
-        from envs.rewards import YAW_SHAPES
+        from envs.rewards import check_yaw_shape
 
-        if self.yaw_shape not in YAW_SHAPES:
-            raise ValueError(f"unknown yaw_shape {self.yaw_shape!r}; choose one of {', '.join(YAW_SHAPES)}")
+        check_yaw_shape(self.yaw_shape)
         if min(self.steps, self.checkpoint_every, self.keep_checkpoints, self.num_envs) < 1:
             raise ValueError("steps, checkpoint_every, keep_checkpoints and num_envs must be >= 1")
 
