@@ -105,6 +105,7 @@ TRAIN_VARIANTS: dict[str, tuple[dict[str, Any], int, bool]] = {
     "recipe_2threads": ({"updates_per_step": 0.5, "update_every": 2}, 2, False),
     "recipe_overlapped": ({"updates_per_step": 0.5, "update_every": 2}, 1, True),
     "utd025": ({"updates_per_step": 0.25, "update_every": 4}, 1, False),
+    "utd025_2threads": ({"updates_per_step": 0.25, "update_every": 4}, 2, False),
     "utd025_overlapped": ({"updates_per_step": 0.25, "update_every": 4}, 1, True),
 }
 
