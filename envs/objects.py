@@ -35,7 +35,7 @@ OBJECTS: tuple[str, ...] = ("milk", "bread", "cereal", "can")
 GRASP: dict[str, GraspSpec] = {
     "milk": GraspSpec(offset=(0.0, 0.0, 0.04), close_axis_yaw=None),
     "bread": GraspSpec(offset=(0.0, 0.0, 0.0), close_axis_yaw=None),
-    "cereal": GraspSpec(offset=(0.0, 0.0, 0.04), close_axis_yaw=np.pi / 2),
+    "cereal": GraspSpec(offset=(0.0, 0.0, 0.05), close_axis_yaw=np.pi / 2),
     "can": GraspSpec(offset=(0.0, 0.0, 0.0), close_axis_yaw=None),
 }
 
@@ -66,6 +66,26 @@ def grasp_yaw(obj: str, object_yaw: float, obj_xy: np.ndarray, bin_xy: np.ndarra
         return float(object_yaw + spec)
     margin = bin_half - np.abs(np.asarray(obj_xy) - np.asarray(bin_xy))  # distance to x walls, y walls
     return 0.0 if margin[1] < margin[0] else float(np.pi / 2)
+
+
+#: World yaw (rad) of the closing axis in robosuite's Panda home pose (the grip site's x axis points
+#: along world +y), and the reference `directed_yaw` picks grasp yaws near: 10 degrees clockwise of
+#: home, so that a grasp yaw a quarter turn from home (both of its half turns equally far) is
+#: always reached by turning clockwise.
+HOME_YAW: float = np.pi / 2
+TURN_REFERENCE_YAW: float = HOME_YAW - np.radians(10.0)
+
+
+def directed_yaw(yaw: float, reference: float = TURN_REFERENCE_YAW) -> float:
+    """The one of `yaw` and `yaw + pi` (rad) that lies in [reference - pi/2, reference + pi/2).
+
+    A two-finger grasp at `yaw` is the same grasp at `yaw + pi`. Sending the hand to whichever is
+    nearer to it *now* makes the goal flip when the hand passes a quarter turn from it, and a hand
+    that starts a quarter turn away (bread, can and milk beside a y wall) starts on that flip. This
+    fixes one goal per object pose instead, chosen by the pose alone (the object does not move
+    before the grasp), so the goal never changes while the hand turns.
+    """
+    return float((yaw - reference + np.pi / 2) % np.pi + reference - np.pi / 2)
 
 
 def release_point(lo: np.ndarray, hi: np.ndarray, base_xy: np.ndarray, bin_base_z: float) -> np.ndarray:

@@ -11,7 +11,8 @@ import numpy as np
 from envs import objects as objs
 from envs.predicates import place_done, reach_done
 from envs.layout import ACT_DIM, OBS_DIM, OBS_LAYOUT, P_EE, P_PICK
-from envs.rewards import PLACE_WEIGHTS, REACH_WEIGHTS, check_yaw_shape, energy_forces, reward_terms, yaw_term
+from envs.rewards import (PLACE_WEIGHTS, REACH_WEIGHTS, align_term, check_yaw_shape, energy_forces, reward_terms,
+                          yaw_term)
 from envs.fast import FastStepper, fast_reset
 from envs.scene import HORIZON, TORQUE_SCALE, make_pick_place, reseed
 from envs.scripted import ArmRefs, yaw_error
@@ -71,6 +72,7 @@ class PickPlaceEnv(gym.Env):
         fast: bool = True,
         yaw_weight: float = 0.0,
         yaw_shape: str = "sin2",
+        align_weight: float = 0.0,
     ) -> None:
         self.task = task
         self.fixed_object = object
@@ -85,6 +87,11 @@ class PickPlaceEnv(gym.Env):
         #: 0 (the default) is the paper's reward, Eq. 12-18 only.
         self.yaw_weight = float(yaw_weight)
         self.yaw_shape = check_yaw_shape(yaw_shape)
+        if align_weight < 0:
+            raise ValueError(f"align_weight must be >= 0 (the term is -align_weight * g(yaw error)), got {align_weight}")
+        #: Weight of `envs.rewards.align_term` (turned while low over the object) while the goal is
+        #: P_pick; 0 (the default) is the paper's reward.
+        self.align_weight = float(align_weight)
         self.max_start_tries = max_start_tries
         self._start_state = start_state
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(OBS_DIM,), dtype=np.float32)
@@ -143,13 +150,21 @@ class PickPlaceEnv(gym.Env):
         x = self.data.xmat[self._obj_body].reshape(3, 3)[:, 0]
         return float(np.arctan2(x[1], x[0]))
 
+    @property
+    def full_turn_yaw(self) -> bool:
+        """Whether the grasp yaw is one goal per episode, reached over a full turn (yaw_shape "directed")."""
+        return self.yaw_shape == "directed"
+
     def grasp_yaw(self) -> float:
-        """World yaw (rad) the fingers' closing axis should have for the grasp (`envs.objects.grasp_yaw`)."""
-        return objs.grasp_yaw(self.object_name, self.object_yaw(), self.p_pick()[:2], self.bin1_xy, self.bin_half)
+        """World yaw (rad) the fingers' closing axis should have for the grasp (`envs.objects.grasp_yaw`;
+        with `full_turn_yaw`, the one of it and its half turn that `envs.objects.directed_yaw` picks)."""
+        g = objs.grasp_yaw(self.object_name, self.object_yaw(), self.p_pick()[:2], self.bin1_xy, self.bin_half)
+        return objs.directed_yaw(g) if self.full_turn_yaw else g
 
     def grasp_yaw_error(self) -> float:
-        """Signed yaw error (rad, in [-pi/2, pi/2)) of the fingers' closing axis from `grasp_yaw`."""
-        return yaw_error(self.data.site_xmat[self.refs.site_id], self.grasp_yaw())
+        """Signed yaw error (rad) of the fingers' closing axis from `grasp_yaw`: in [-pi/2, pi/2), or
+        in [-pi, pi) with `full_turn_yaw`."""
+        return yaw_error(self.data.site_xmat[self.refs.site_id], self.grasp_yaw(), self.full_turn_yaw)
 
     def observe(self) -> np.ndarray:
         """The Eq. 9 observation (52,), float32, from the current MuJoCo state."""
@@ -245,6 +260,10 @@ class PickPlaceEnv(gym.Env):
         terms = reward_terms(obs[P_EE], p_goal, forces, weights)
         if self.yaw_weight > 0 and weights is REACH_WEIGHTS:
             terms["r_yaw"] = yaw_term(self.grasp_yaw_error(), self.yaw_weight, self.yaw_shape)
+        if self.align_weight > 0 and weights is REACH_WEIGHTS:
+            d = obs[P_EE] - p_goal
+            terms["r_align"] = align_term(self.grasp_yaw_error(), float(np.hypot(d[0], d[1])), float(d[2]),
+                                          self.align_weight)
         info["reward_terms"] = terms
         info["dist_to_goal"] = float(np.linalg.norm(obs[P_EE] - p_goal))
         if self.task == "reach":

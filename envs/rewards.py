@@ -41,8 +41,9 @@ def reward_terms(p_ee: np.ndarray, p_goal: np.ndarray, forces: np.ndarray, w: Re
     }
 
 
-#: Shapes of the grasp-alignment term: "sin2" = sin^2(e); "abs" = |e| / (pi/2), e wrapped to [-pi/2, pi/2].
-YAW_SHAPES: tuple[str, ...] = ("sin2", "abs")
+#: Shapes of the grasp-alignment term: "sin2" = sin^2(e); "abs" = |e| / (pi/2), e wrapped to [-pi/2, pi/2];
+#: "directed" = |e| / (pi/2) with e in [-pi, pi) from one goal per episode (`envs.objects.directed_yaw`).
+YAW_SHAPES: tuple[str, ...] = ("sin2", "abs", "directed")
 
 
 def check_yaw_shape(shape: str) -> str:
@@ -62,11 +63,15 @@ def yaw_term(yaw_error: float, weight: float, shape: str = "sin2") -> float:
     half-turn symmetry. "sin2" (f = sin^2 e) is flat at both ends: near 0 a 15 degree error costs
     only 7% of the weight, and near 90 degrees turning either way gains almost nothing, which is
     where the failures of the sin2-trained reach sit (hands 70-88 degrees off). "abs"
-    (f = |e| / (pi/2)) has the same slope everywhere.
+    (f = |e| / (pi/2)) has the same slope everywhere. Both treat the nearer of the grasp yaw and its
+    half turn as the goal, which flips as the hand passes a quarter turn from it: the failed hands
+    had turned the wrong way past that flip and stopped. "directed" keeps one goal per episode
+    (`envs.objects.directed_yaw`) and takes e over a full turn, f = |e| / (pi/2) in [0, 2]: the term
+    has one minimum, and a hand that turned the wrong way is pulled back.
 
     Args:
         yaw_error: the closing axis's yaw minus the grasp yaw (rad), see `envs.scripted.yaw_error`.
-        weight: >= 0; the term lies in [-weight, 0] per step.
+        weight: >= 0; the term lies in [-weight, 0] per step ([-2 weight, 0] for "directed").
         shape: one of YAW_SHAPES.
     """
     if shape == "sin2":
@@ -74,7 +79,38 @@ def yaw_term(yaw_error: float, weight: float, shape: str = "sin2") -> float:
     if shape == "abs":
         e = (yaw_error + np.pi / 2) % np.pi - np.pi / 2
         return float(-weight * abs(e) / (np.pi / 2))
+    if shape == "directed":
+        e = (yaw_error + np.pi) % (2 * np.pi) - np.pi
+        return float(-weight * abs(e) / (np.pi / 2))
     raise ValueError(f"unknown yaw shape {shape!r}; choose one of {', '.join(YAW_SHAPES)}")
+
+
+#: `align_term` zone: within ALIGN_XY (m) of P_pick horizontally and less than ALIGN_Z (m) above it.
+#: The fingertips reach 1.4 cm below the grip site, so a hand over the cereal box (top 2.5 cm above
+#: its P_pick) touches it from 3.9 cm above P_pick; 6 cm leaves room to stop.
+ALIGN_XY: float = 0.06
+ALIGN_Z: float = 0.06
+#: Yaw error (rad) below which `align_term` is zero; it grows to its full weight at twice this.
+ALIGN_TOL: float = float(np.radians(20.0))
+
+
+def align_term(yaw_error: float, dxy: float, dz: float, weight: float) -> float:
+    """Align-before-descending term r_align (not in the paper; off when weight is 0).
+
+    -weight * clip((|e| - ALIGN_TOL) / ALIGN_TOL, 0, 1) while the grip site is in the zone over the
+    object (dxy < ALIGN_XY, dz < ALIGN_Z), else 0. A hand that comes down still turned lands its
+    fingers on the cereal box's top or its side on a bin wall and stays there: 15 of the 19 failures
+    in 500 episodes of a reach trained with the "directed" yaw term.
+
+    Args:
+        yaw_error: the closing axis's yaw error (rad), as the env's `grasp_yaw_error`.
+        dxy: horizontal distance from the grip site to P_pick (m).
+        dz: height of the grip site above P_pick (m; negative below).
+        weight: >= 0.
+    """
+    if dxy >= ALIGN_XY or dz >= ALIGN_Z:
+        return 0.0
+    return float(-weight * np.clip((abs(yaw_error) - ALIGN_TOL) / ALIGN_TOL, 0.0, 1.0))
 
 
 def energy_forces(actuator_force: np.ndarray, arm_idx: np.ndarray, finger_idx: np.ndarray) -> np.ndarray:

@@ -61,16 +61,19 @@ class ArmRefs:
     dof_idx: np.ndarray  # (7,) arm joint dof addresses
 
 
-def yaw_error(site_xmat: np.ndarray, yaw_target: float) -> float:
+def yaw_error(site_xmat: np.ndarray, yaw_target: float, full_turn: bool = False) -> float:
     """Signed error (rad) about world z between the gripper's closing axis and `yaw_target`.
 
-    The two-finger gripper is symmetric under a half turn, so the error is wrapped to [-pi/2, pi/2].
+    The two-finger gripper is symmetric under a half turn, so the error is wrapped to [-pi/2, pi/2).
+    With `full_turn` it is wrapped to [-pi, pi) instead: the hand is then sent to `yaw_target`
+    itself, not to whichever of it and its half turn is nearer (see `envs.objects.directed_yaw`).
     The fingers close along the grip site's local x axis (measured: the finger bodies sit at
     +-2 cm along it); its projection on the horizontal plane gives the gripper's yaw.
     """
     x_axis = site_xmat.reshape(3, 3)[:, 0]
     yaw = np.arctan2(x_axis[1], x_axis[0])
-    return float((yaw_target - yaw + np.pi / 2) % np.pi - np.pi / 2)
+    period = 2 * np.pi if full_turn else np.pi
+    return float((yaw_target - yaw + period / 2) % period - period / 2)
 
 
 def pd_action(
@@ -82,12 +85,14 @@ def pd_action(
     yaw_target: float | None = None,
     gripper: float = OPEN,
     gains: PDGains = PDGains(),
+    full_turn: bool = False,
 ) -> np.ndarray:
     """Action (8,) in [-1, 1] that drives the grip site to `target` (3,), m.
 
     Operational-space control (tau = J^T Lambda (kp e - kd v)), like robosuite's OSC but expressed
     as joint torques for the JOINT_TORQUE controller, which adds gravity compensation. The gripper
-    is kept pointing down, and turned to `yaw_target` (rad) about world z if given.
+    is kept pointing down, and turned to `yaw_target` (rad) about world z if given (`full_turn`:
+    as `yaw_error` measures it).
     """
     nv = model.nv
     jacp = np.zeros((3, nv))
@@ -106,7 +111,7 @@ def pd_action(
     rot_err = np.cross(xmat[:, 2], np.array([0.0, 0.0, -1.0]))  # z axis down
     yaw_gain = 1.0
     if yaw_target is not None:
-        rot_err[2] += yaw_error(xmat, yaw_target)
+        rot_err[2] += yaw_error(xmat, yaw_target, full_turn)
     else:
         rot_err[2] = 0.0
         yaw_gain = 0.0

@@ -25,7 +25,8 @@ def scripted_reach_action(env: "PickPlaceEnv") -> np.ndarray:
     """One action of the scripted reacher: hover above P_pick, then descend onto it."""
     p_ee = env.data.site_xpos[env.refs.site_id]
     goal = env.p_pick()
-    return pd_action(env.model, env.data, env.refs, waypoint(p_ee, goal, HOVER), env.torque_scale, env.grasp_yaw())
+    return pd_action(env.model, env.data, env.refs, waypoint(p_ee, goal, HOVER), env.torque_scale, env.grasp_yaw(),
+                     full_turn=env.full_turn_yaw)
 
 
 def finger_width(env: "PickPlaceEnv") -> float:

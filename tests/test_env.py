@@ -70,6 +70,50 @@ def test_yaw_weight_adds_the_alignment_term_to_the_reach_reward():
         envs.make("reach", yaw_shape="cube")
 
 
+def test_directed_yaw_sends_the_hand_one_way_from_home():
+    """With yaw_shape="directed" a can beside a y wall (grasp yaw 0 or pi, both a quarter turn from
+    the home pose) is always a clockwise quarter turn away, and the term is -w |e| / (pi/2)."""
+    from envs.objects import directed_yaw, grasp_yaw
+
+    env = envs.make("reach", seed=0, object="can", yaw_weight=0.1, yaw_shape="directed")
+    seen = 0
+    for seed in range(40):
+        env.reset(seed=seed)
+        raw = grasp_yaw("can", env.object_yaw(), env.p_pick()[:2], env.bin1_xy, env.bin_half)
+        assert env.grasp_yaw() == pytest.approx(directed_yaw(raw))
+        if abs(np.cos(raw)) > 0.5:  # closing along x: a quarter turn from home
+            seen += 1
+            assert np.degrees(env.grasp_yaw_error()) == pytest.approx(-90.0, abs=6.0)
+    assert seen >= 3
+    _, _, _, _, info = env.step(np.zeros(8, dtype=np.float32))
+    assert info["reward_terms"]["r_yaw"] == pytest.approx(-0.1 * abs(env.grasp_yaw_error()) / (np.pi / 2))
+
+
+def test_align_weight_adds_the_align_term_to_the_reach_reward():
+    import mujoco
+
+    from envs.layout import P_EE
+    from envs.rewards import align_term
+
+    env = envs.make("reach", seed=0, object="cereal", yaw_weight=0.1, yaw_shape="directed", align_weight=0.2)
+    obs, _ = env.reset(seed=2)
+    # pose the box right under the open hand (its top 1.5 cm below the fingertips), turned a quarter
+    # turn from the hand: the hand is low over it and turned, where the term costs its full weight
+    qadr = env.model.jnt_qposadr[env.model.body_jntadr[env._obj_body]]
+    env.data.qpos[qadr:qadr + 3] = obs[P_EE] - np.array([0.0, 0.0, 0.09])
+    env.data.qpos[qadr + 3:qadr + 7] = [np.cos(np.pi / 4), 0.0, 0.0, np.sin(np.pi / 4)]  # yaw 90 degrees
+    env.data.qvel[env.model.body_dofadr[env._obj_body]:][:6] = 0.0
+    mujoco.mj_forward(env.model, env.data)
+    _, reward, _, _, info = env.step(np.zeros(8, dtype=np.float32))
+    d = env.data.site_xpos[env.refs.site_id] - env.p_pick()
+    want = align_term(env.grasp_yaw_error(), float(np.hypot(d[0], d[1])), float(d[2]), 0.2)
+    assert want == pytest.approx(-0.2)
+    assert info["reward_terms"]["r_align"] == pytest.approx(want, abs=1e-6)
+    assert reward == pytest.approx(sum(info["reward_terms"].values()))
+    with pytest.raises(ValueError, match="align_weight must be >= 0"):
+        envs.make("reach", align_weight=-0.1)
+
+
 def test_same_seed_same_trajectory():
     a = envs.make("reach", seed=5)
     b = envs.make("reach", seed=99)

@@ -104,3 +104,51 @@ def test_abs_yaw_term_has_the_same_slope_at_every_error():
     assert yaw_term(np.pi / 6 + np.pi, 0.1, "abs") == pytest.approx(yaw_term(-np.pi / 6, 0.1, "abs"))
     with pytest.raises(ValueError, match="unknown yaw shape"):
         yaw_term(0.1, 0.1, "cube")
+
+
+def test_directed_yaw_term_is_linear_over_a_full_turn():
+    assert yaw_term(0.0, 0.1, "directed") == 0.0
+    assert yaw_term(np.pi / 2, 0.1, "directed") == pytest.approx(-0.1)
+    # no half-turn symmetry: a hand 150 degrees off is pulled back, not on to the half turn
+    assert yaw_term(np.radians(150), 0.1, "directed") == pytest.approx(-0.1 * 150 / 90)
+    assert yaw_term(np.radians(150), 0.1, "abs") == pytest.approx(-0.1 * 30 / 90)
+    assert yaw_term(np.radians(150) + 2 * np.pi, 0.1, "directed") == pytest.approx(yaw_term(np.radians(150), 0.1, "directed"))
+
+
+def test_directed_yaw_fixes_one_goal_and_turns_clockwise_from_a_quarter_turn():
+    from envs.objects import HOME_YAW, directed_yaw
+
+    # a grasp yaw and its half turn give the same goal
+    for g in (0.0, 0.4, np.pi / 2, 2.0, -1.2):
+        assert directed_yaw(g) == pytest.approx(directed_yaw(g + np.pi))
+        assert (directed_yaw(g) - g) / np.pi == pytest.approx(round((directed_yaw(g) - g) / np.pi))
+    # a quarter turn from home (0 or pi are equally far): always 0, a clockwise turn
+    assert directed_yaw(0.0) == pytest.approx(0.0)
+    assert directed_yaw(np.pi) == pytest.approx(0.0)
+    assert directed_yaw(HOME_YAW) == pytest.approx(HOME_YAW)
+
+
+def test_full_turn_yaw_error_keeps_the_goal_past_a_quarter_turn():
+    from envs.scripted import yaw_error
+
+    def site(yaw: float) -> np.ndarray:  # gripper pointing down, closing axis at `yaw`
+        x = np.array([np.cos(yaw), np.sin(yaw), 0.0])
+        z = np.array([0.0, 0.0, -1.0])
+        return np.stack([x, np.cross(z, x), z], axis=1)
+
+    hand = np.radians(100)  # turned 10 degrees the wrong way from home, goal 0
+    assert np.degrees(yaw_error(site(hand), 0.0)) == pytest.approx(80.0)  # half turn: goal flipped to 180
+    assert np.degrees(yaw_error(site(hand), 0.0, full_turn=True)) == pytest.approx(-100.0)  # back to 0
+    assert np.degrees(yaw_error(site(np.radians(30)), 0.0, full_turn=True)) == pytest.approx(-30.0)
+
+
+def test_align_term_costs_only_a_turned_hand_low_over_the_object():
+    from envs.rewards import ALIGN_TOL, ALIGN_XY, ALIGN_Z, align_term
+
+    turned = 3 * ALIGN_TOL
+    assert align_term(turned, 0.0, 0.02, 0.1) == pytest.approx(-0.1)  # low, over it, turned: full cost
+    assert align_term(-turned, 0.0, -0.01, 0.1) == pytest.approx(-0.1)
+    assert align_term(1.5 * ALIGN_TOL, 0.0, 0.02, 0.1) == pytest.approx(-0.05)  # half way up the ramp
+    assert align_term(0.5 * ALIGN_TOL, 0.0, 0.02, 0.1) == 0.0  # aligned enough
+    assert align_term(turned, 0.0, ALIGN_Z + 0.01, 0.1) == 0.0  # high above: free to turn
+    assert align_term(turned, ALIGN_XY + 0.01, 0.0, 0.1) == 0.0  # beside it, not over it

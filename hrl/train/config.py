@@ -33,7 +33,11 @@ class TrainConfig:
     """reach only: weight of the grasp-alignment term -w * f(yaw error) (`envs.rewards.yaw_term`);
     0 is the paper's reward. Without it the fingers land on top of the cereal box in a third of its episodes."""
     yaw_shape: str = "sin2"
-    """reach only: shape of that term, "sin2" or "abs" (-w * |e| / (pi/2), the same slope at every error)."""
+    """reach only: shape of that term, "sin2", "abs" (-w * |e| / (pi/2), the same slope at every error) or
+    "directed" (abs over a full turn to one grasp yaw per episode, `envs.objects.directed_yaw`)."""
+    align_weight: float = 0.0
+    """reach only: weight of the align-before-descending term (`envs.rewards.align_term`): a cost for being
+    low over the object while turned more than 20 degrees from the grasp yaw; 0 is the paper's reward."""
     object: Optional[str] = None
     """Fix the object (milk, bread, cereal, can); None draws one per episode as the paper does."""
     reach_checkpoint: Optional[str] = None

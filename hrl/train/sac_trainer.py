@@ -49,6 +49,8 @@ def option_env_kwargs(cfg: TrainConfig) -> dict[str, Any]:
     if cfg.option == "reach" and cfg.yaw_weight:
         kw["yaw_weight"] = cfg.yaw_weight
         kw["yaw_shape"] = cfg.yaw_shape
+    if cfg.option == "reach" and cfg.align_weight:
+        kw["align_weight"] = cfg.align_weight
     if cfg.option == "place":
         kw.update(start_state=ReachThenGrasp(cfg.reach_checkpoint, grasp=cfg.place_with_object),
                   require_held=cfg.place_with_object)
