@@ -258,14 +258,15 @@ class PickPlaceEnv(gym.Env):
         p_goal, weights = self.goal(held)
         forces = energy_forces(self.data.actuator_force, self._arm_act_idx, self._finger_act_idx)
         terms = reward_terms(obs[P_EE], p_goal, forces, weights)
-        if self.yaw_weight > 0 and weights is REACH_WEIGHTS:
-            terms["r_yaw"] = yaw_term(self.grasp_yaw_error(), self.yaw_weight, self.yaw_shape)
-        if self.align_weight > 0 and weights is REACH_WEIGHTS:
-            d = obs[P_EE] - p_goal
-            terms["r_align"] = align_term(self.grasp_yaw_error(), float(np.hypot(d[0], d[1])), float(d[2]),
-                                          self.align_weight)
+        d = obs[P_EE] - p_goal
+        if (self.yaw_weight > 0 or self.align_weight > 0) and weights is REACH_WEIGHTS:
+            e = self.grasp_yaw_error()
+            if self.yaw_weight > 0:
+                terms["r_yaw"] = yaw_term(e, self.yaw_weight, self.yaw_shape)
+            if self.align_weight > 0:
+                terms["r_align"] = align_term(e, float(np.hypot(d[0], d[1])), float(d[2]), self.align_weight)
         info["reward_terms"] = terms
-        info["dist_to_goal"] = float(np.linalg.norm(obs[P_EE] - p_goal))
+        info["dist_to_goal"] = float(np.linalg.norm(d))
         if self.task == "reach":
             terminated = info["reach_eq20"]
         elif self.task == "place":
