@@ -76,11 +76,9 @@ def yaw_term(yaw_error: float, weight: float, shape: str = "sin2") -> float:
     """
     if shape == "sin2":
         return float(-weight * np.sin(yaw_error) ** 2)
-    if shape == "abs":
-        e = (yaw_error + np.pi / 2) % np.pi - np.pi / 2
-        return float(-weight * abs(e) / (np.pi / 2))
-    if shape == "directed":
-        e = (yaw_error + np.pi) % (2 * np.pi) - np.pi
+    if shape in ("abs", "directed"):
+        half = np.pi if shape == "directed" else np.pi / 2  # e wrapped to [-half, half)
+        e = (yaw_error + half) % (2 * half) - half
         return float(-weight * abs(e) / (np.pi / 2))
     raise ValueError(f"unknown yaw shape {shape!r}; choose one of {', '.join(YAW_SHAPES)}")
 

@@ -146,7 +146,7 @@ class RunningMeanStd(nn.Module):
             return
         bufs = (self.mean, self.var, self.count)
         on_cpu = self.mean.device.type == "cpu"
-        mean, var, count = (b.numpy() if on_cpu else b.cpu().numpy() for b in bufs)
+        mean, var, count = (b.cpu().numpy() for b in bufs)  # views of the buffers on the CPU
         b_mean, b_var = xs.mean(0), xs.var(0)
         total = float(count) + n
         delta = b_mean - mean
