@@ -59,13 +59,20 @@ def test_mismatched_checkpoint_fails_with_both_sizes(tmp_path, tiny_config):
 def test_eval_json_has_the_documented_keys(tmp_path, tiny_config):
     run = tmp_path / "run"
     assert hrl_main(["train-option", "reach", "--steps", "60", "--run-dir", str(run), "--config", str(tiny_config)]) == 0
-    out = tmp_path / "eval.json"
-    assert hrl_main(["eval-option", "reach", "--checkpoint", str(ckpt.newest(run)), "--episodes", "1",
-                     "--seed", "3", "--json", str(out)]) == 0
-    res = json.loads(out.read_text())
-    assert {"option", "episodes", "seed", "success_rate", "mean_steps", "steps_per_s"} <= set(res)
-    assert res["option"] == "reach" and res["episodes"] == 1 and res["seed"] == 3
-    assert 0.0 <= res["success_rate"] <= 1.0 and res["mean_steps"] > 0
+    res = {}
+    for n in (1, 2):
+        out = tmp_path / f"eval{n}.json"
+        assert hrl_main(["eval-option", "reach", "--checkpoint", str(ckpt.newest(run)), "--episodes", "3",
+                         "--seed", "3", "--num-envs", str(n), "--json", str(out)]) == 0
+        res[n] = json.loads(out.read_text())
+    assert {"option", "episodes", "seed", "success_rate", "mean_steps", "steps_per_s"} <= set(res[1])
+    assert res[1]["option"] == "reach" and res[1]["episodes"] == 3 and res[1]["seed"] == 3
+    assert 0.0 <= res[1]["success_rate"] <= 1.0 and res[1]["mean_steps"] > 0
+    # the failed episodes by reset seed (a 60-step policy fails), the same from one env and from workers
+    failed = res[1]["failures"]
+    assert len(failed) == round(3 * (1 - res[1]["success_rate"])) > 0
+    assert {f["seed"] for f in failed} <= {10**9 + 3 + e for e in range(3)}
+    assert res[2]["failures"] == failed
 
 
 def test_place_eval_reports_object_placed(tmp_path):

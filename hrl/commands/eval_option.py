@@ -1,7 +1,10 @@
 """Evaluate a trained option with its deterministic policy.
 
 reach: success by Eq. 20. place: success by Eq. 21, the object in its bin after release (the strict
-criterion) and how often the object was dropped. Both: mean episode length and steps/s.
+criterion) and how often the object was dropped. Both: mean episode length and steps/s, overall and
+per object, and the failed episodes by reset seed (JSON `failures`), for replaying one with
+`--seed <seed - 1e9> --episodes 1 --log-mcap DIR` or breaking them down with
+`scripts/diagnose_reach.py`.
 """
 
 from __future__ import annotations

@@ -25,9 +25,16 @@ class Tally:
     def __init__(self, option: str) -> None:
         self.option = option
         self.rows: list[tuple[str, bool, int, bool, bool]] = []  # object, success, steps, dropped, placed
+        #: Episodes that failed (reach: not Eq. 20; place: not placed), with their reset seeds, so that
+        #: one can be replayed alone: `--seed <seed - EVAL_SEED_OFFSET> --episodes 1 --log-mcap DIR`.
+        self.failures: list[dict[str, Any]] = []
 
-    def add(self, obj: str, success: bool, steps: int, dropped: bool = False, placed: bool = False) -> None:
+    def add(self, obj: str, success: bool, steps: int, dropped: bool = False, placed: bool = False,
+            seed: Optional[int] = None) -> None:
         self.rows.append((str(obj), bool(success), int(steps), bool(dropped), bool(placed)))
+        if not (placed if self.option == "place" else success) and seed is not None:
+            self.failures.append({"seed": int(seed), "object": str(obj), "steps": int(steps),
+                                  **({"eq21": bool(success), "dropped": bool(dropped)} if self.option == "place" else {})})
 
     def success_rate(self) -> float:
         return float(np.mean([r[1] for r in self.rows])) if self.rows else 0.0
@@ -45,6 +52,7 @@ class Tally:
                                "steps_per_s": sum(r[2] for r in self.rows) / wall_s}
         objects = sorted({r[0] for r in self.rows})
         out["per_object"] = {o: self._rates([r for r in self.rows if r[0] == o]) for o in objects}
+        out["failures"] = sorted(self.failures, key=lambda f: f["seed"])
         return out
 
 
@@ -90,7 +98,7 @@ def evaluate_policy(env: Any, option: str, policy: Callable[[np.ndarray], np.nda
                     log.close({"success": bool(terminated), "steps": n, "return": ret})
             # Eq. 21 met with the object in hand: open the gripper and let it fall into the bin
             placed = option == "place" and terminated and not lost and release_outside_episode(env.unwrapped)
-            tally.add(info["object"], terminated, n, lost, placed)
+            tally.add(info["object"], terminated, n, lost, placed, seed=EVAL_SEED_OFFSET + seed + i)
             bar.update(1)
             bar.set_postfix(success=f"{tally.success_rate():.0%}")
     return tally.result(seed, time.perf_counter() - t0)
@@ -158,9 +166,10 @@ def evaluate_policy_vec(cfg: TrainConfig, policy: Callable[[np.ndarray], np.ndar
                     lost |= ~info["object_in_hand"]
                 for i in np.flatnonzero(term | trunc):
                     if done_count[i] < len(assign[i]):
-                        done_count[i] += 1
                         placed = option == "place" and term[i] and not lost[i] and info["object_placed"][i]
-                        tally.add(info["object"][i], term[i], ep_len[i], lost[i], placed)
+                        tally.add(info["object"][i], term[i], ep_len[i], lost[i], placed,
+                                  seed=EVAL_SEED_OFFSET + seed + assign[i][done_count[i]])
+                        done_count[i] += 1
                         bar.update(1)
                         bar.set_postfix(success=f"{tally.success_rate():.0%}")
                     ep_len[i], lost[i] = 0, False
