@@ -45,7 +45,17 @@ def summarize(manager: str, seed: int, results: Sequence[EpisodeResult], wall_s:
         "mean_steps": float(np.mean([r.steps for r in results])) if results else 0.0,
         "mean_switches": float(np.mean([r.switches for r in results])) if results else 0.0,
         "wall_s": wall_s,
+        "failures": failures(results),
     }
+
+
+def failures(results: Sequence[EpisodeResult]) -> list[dict[str, Any]]:
+    """The episodes that did not place their object: reset seed (replay one with `--seed` and
+    `--episodes 1 --log-mcap DIR`), object, where it lay at the end, and the options run as
+    `option:reason` in order."""
+    return [{"seed": r.seed, "object": r.object, "end_state": r.end_state,
+             "options": [f"{o.option}:{o.reason.value}" for o in r.options]}
+            for r in results if not r.object_placed]
 
 
 def format_table(rows: Sequence[dict[str, Any]]) -> str:

@@ -17,6 +17,7 @@ def test_run_fixed_scripted_writes_the_documented_json(tmp_path, capsys):
     assert set(res["end_states"]) == {"placed", "upright", "toppled", "floor", "moving"}
     assert sum(res["end_states"].values()) == 1.0 and res["end_states"]["placed"] == res["rates"]["object_placed"]
     assert res["mean_switches"] >= 1 and res["mean_steps"] > 0
+    assert len(res["failures"]) == round(2 * (1 - res["rates"]["object_placed"]))
     text = capsys.readouterr().out
     assert "placed" in text and "can" in text
 
@@ -54,3 +55,21 @@ def test_bench_train_rejects_an_unknown_variant(capsys):
     assert hrl_main(["bench", "train", "--variants", "recipe,warp"]) == 2
     err = capsys.readouterr().err
     assert "unknown training variants ['warp']" in err and "utd025" in err
+
+
+def test_run_json_lists_the_unplaced_episodes_with_their_options():
+    from hrl.episode import EpisodeResult
+    from hrl.metrics import summarize
+    from options.base import Reason
+    from options.runner import OptionResult
+
+    def opt(name, reason):
+        return OptionResult(name, reason, 3, 0.0, None, {}, reason == Reason.SUCCESS, False)
+
+    ok = EpisodeResult(seed=7, object="can", target_bin=3, options=[opt("reach", Reason.SUCCESS)],
+                       object_placed=True, end_state="placed")
+    bad = EpisodeResult(seed=8, object="milk", target_bin=0, end_state="toppled",
+                        options=[opt("reach", Reason.SUCCESS), opt("grasp", Reason.SUCCESS), opt("place", Reason.FAILED)])
+    res = summarize("fixed", 7, [ok, bad], 1.0)
+    assert res["failures"] == [{"seed": 8, "object": "milk", "end_state": "toppled",
+                                "options": ["reach:success", "grasp:success", "place:failed"]}]
