@@ -54,18 +54,53 @@ def grasp_point(obj: str, body_pos: np.ndarray, body_rot: np.ndarray) -> np.ndar
     return body_pos + body_rot @ np.asarray(GRASP[obj].offset)
 
 
+#: The Panda hand's collision housing, in the grip site's frame, as a rectangle: half its length along
+#: the finger-closing axis and half its width (m). Measured from `gripper0_right_hand_collision`'s
+#: mesh, the part within 7 cm above the grip site (the housing starts 3.1 cm above it; the bin walls
+#: rise 5.5 cm above the bread's grasp point): half-extents along the closing axis and across it of
+#: 10.0 and 2.1 cm, and 8.3 and 8.3 cm along x and y when turned 45 degrees, which the rectangle
+#: matches to 2 mm (erring on the large side).
+HAND_HALF_LENGTH: float = 0.100
+HAND_HALF_WIDTH: float = 0.020
+#: Wall clearance (m) below which `grasp_yaw` gives up the nearest-wall rule for the yaw with the most.
+MIN_WALL_CLEARANCE: float = 0.02
+
+
+def hand_extents(yaw: float | np.ndarray) -> np.ndarray:
+    """Half-extents (..., 2) along world x and y (m) of the hand rectangle with its closing axis at `yaw` (rad)."""
+    c, s = np.abs(np.cos(yaw)), np.abs(np.sin(yaw))
+    return np.stack([HAND_HALF_LENGTH * c + HAND_HALF_WIDTH * s, HAND_HALF_LENGTH * s + HAND_HALF_WIDTH * c], -1)
+
+
+def wall_clearance(yaw: float | np.ndarray, margin: np.ndarray) -> np.ndarray:
+    """The smaller gap (m) between the hand at `yaw` and the bin walls, the grasp point being
+    `margin` (2,) = (to the x walls, to the y walls) from them. Negative: the hand overlaps a wall."""
+    return (np.asarray(margin) - hand_extents(yaw)).min(-1)
+
+
+#: Candidate yaws for the most-clearance search: the hand rectangle repeats every half turn and is
+#: mirror-symmetric, so [0, pi/2] covers all of them (1 degree apart).
+_YAW_GRID = np.radians(np.arange(0.0, 90.5, 1.0))
+
+
 def grasp_yaw(obj: str, object_yaw: float, obj_xy: np.ndarray, bin_xy: np.ndarray, bin_half: np.ndarray) -> float:
     """World yaw (rad) of the finger-closing axis for a grasp of `obj`.
 
     Objects with a `close_axis_yaw` fix it. Others fit either way, so the closing axis, which is
     also the long side of the Panda hand, is turned parallel to the nearest bin wall: the hand
-    then clears the wall when the object lies close to it.
+    then clears the wall when the object lies close to it. Near a corner that leaves less than
+    MIN_WALL_CLEARANCE to the other wall; there the yaw is the one with the most clearance
+    (diagonal in a square corner, where the 20 cm hand fits 8.3 cm from both walls).
     """
     spec = GRASP[obj].close_axis_yaw
     if spec is not None:
         return float(object_yaw + spec)
     margin = bin_half - np.abs(np.asarray(obj_xy) - np.asarray(bin_xy))  # distance to x walls, y walls
-    return 0.0 if margin[1] < margin[0] else float(np.pi / 2)
+    yaw = 0.0 if margin[1] < margin[0] else float(np.pi / 2)
+    if wall_clearance(yaw, margin) >= MIN_WALL_CLEARANCE:
+        return yaw
+    # the clearance of yaw and -yaw is the same (walls are planes; the hand is symmetric)
+    return float(_YAW_GRID[np.argmax(wall_clearance(_YAW_GRID, margin))])
 
 
 #: World yaw (rad) of the closing axis in robosuite's Panda home pose (the grip site's x axis points

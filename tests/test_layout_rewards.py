@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from envs import OBS_DIM, OBS_LAYOUT
-from envs.objects import grasp_yaw
+from envs.objects import HAND_HALF_LENGTH, HAND_HALF_WIDTH, grasp_yaw, hand_extents, wall_clearance
 from envs.rewards import PLACE_WEIGHTS, REACH_WEIGHTS, energy_forces, reward_terms, yaw_term
 from options import place_done, reach_done
 
@@ -80,6 +80,25 @@ def test_grasp_yaw_turns_hand_parallel_to_nearest_wall():
     assert grasp_yaw("can", 1.0, np.array([0.18, 0.0]), np.zeros(2), half) == pytest.approx(np.pi / 2)
     # the cereal box fixes it: its narrow side is the body's y axis
     assert grasp_yaw("cereal", 0.3, np.zeros(2), np.zeros(2), half) == pytest.approx(0.3 + np.pi / 2)
+
+
+def test_grasp_yaw_turns_diagonal_in_a_corner_where_no_wall_parallel_yaw_fits():
+    half = np.array([0.2, 0.25])
+    np.testing.assert_allclose(hand_extents(0.0), [HAND_HALF_LENGTH, HAND_HALF_WIDTH])
+    np.testing.assert_allclose(hand_extents(np.pi / 2), [HAND_HALF_WIDTH, HAND_HALF_LENGTH])
+    corner = half - 0.085  # 8.5 cm from an x wall and a y wall: the 20 cm hand overlaps one at 0 or pi/2
+    margin = np.full(2, 0.085)
+    assert max(wall_clearance(0.0, margin), wall_clearance(np.pi / 2, margin)) < 0
+    yaw = grasp_yaw("bread", 0.7, corner, np.zeros(2), half)
+    assert yaw == pytest.approx(np.pi / 4)  # equal margins: the diagonal, which clears both
+    assert wall_clearance(yaw, margin) > 0
+    # unequal margins: the yaw balances the two clearances, better than either wall-parallel one
+    margin = np.array([0.095, 0.089])
+    yaw = grasp_yaw("can", 0.0, half - margin, np.zeros(2), half)
+    assert 0 < yaw < np.pi / 2 and wall_clearance(yaw, margin) > max(wall_clearance(0.0, margin),
+                                                                     wall_clearance(np.pi / 2, margin))
+    # a fixed closing axis (cereal) is kept even there
+    assert grasp_yaw("cereal", 0.3, corner, np.zeros(2), half) == pytest.approx(0.3 + np.pi / 2)
 
 
 def test_release_point_is_the_centre_when_reachable_and_pulled_in_otherwise():
