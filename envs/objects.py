@@ -19,7 +19,9 @@ class GraspSpec:
         close_axis_yaw: if set, the fingers must close along the object's axis at this yaw (rad) in
             the object's frame. The cereal box's collision mesh spans +-7.5 cm about its body origin
             (robosuite's `top_offset` of 3 cm understates it), so its grasp point is raised like the
-            milk's. The box is 10 cm wide, wider than the 7.8 cm opening; its
+            milk's, to 2.0 cm below the flat top: the hand housing starts 3.1 cm above the grip site,
+            and at 2.5 cm below the top a hand 0.6 cm low (inside Eq. 20's 1.4 cm) rested its palm on
+            the top beside P_pick (5 of the 12 reach failures in 1,000 episodes). The box is 10 cm wide, wider than the 7.8 cm opening; its
             narrow (3 cm) side is the body's local y axis (its mesh is turned a quarter about z).
             Objects without it fit either way, and the gripper turns to clear the bin walls.
     """
@@ -35,7 +37,7 @@ OBJECTS: tuple[str, ...] = ("milk", "bread", "cereal", "can")
 GRASP: dict[str, GraspSpec] = {
     "milk": GraspSpec(offset=(0.0, 0.0, 0.04), close_axis_yaw=None),
     "bread": GraspSpec(offset=(0.0, 0.0, 0.0), close_axis_yaw=None),
-    "cereal": GraspSpec(offset=(0.0, 0.0, 0.05), close_axis_yaw=np.pi / 2),
+    "cereal": GraspSpec(offset=(0.0, 0.0, 0.055), close_axis_yaw=np.pi / 2),
     "can": GraspSpec(offset=(0.0, 0.0, 0.0), close_axis_yaw=None),
 }
 

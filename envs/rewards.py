@@ -84,8 +84,8 @@ def yaw_term(yaw_error: float, weight: float, shape: str = "sin2") -> float:
 
 
 #: `align_term` zone: within ALIGN_XY (m) of P_pick horizontally and less than ALIGN_Z (m) above it.
-#: The fingertips reach 1.4 cm below the grip site, so a hand over the cereal box (top 2.5 cm above
-#: its P_pick) touches it from 3.9 cm above P_pick; 6 cm leaves room to stop.
+#: The fingertips reach 1.4 cm below the grip site, so a hand over the cereal box (top 2.0 cm above
+#: its P_pick) touches it from 3.4 cm above P_pick; 6 cm leaves room to stop.
 ALIGN_XY: float = 0.06
 ALIGN_Z: float = 0.06
 #: Yaw error (rad) below which `align_term` is zero; it grows to its full weight at twice this.
