@@ -81,7 +81,7 @@ def test_directed_yaw_sends_the_hand_one_way_from_home():
         env.reset(seed=seed)
         raw = grasp_yaw("can", env.object_yaw(), env.p_pick()[:2], env.bin1_xy, env.bin_half)
         assert env.grasp_yaw() == pytest.approx(directed_yaw(raw))
-        if abs(np.cos(raw)) > 0.5:  # closing along x: a quarter turn from home
+        if abs(np.cos(raw)) > 0.999:  # closing along x (not a corner's in-between yaw): a quarter turn from home
             seen += 1
             assert np.degrees(env.grasp_yaw_error()) == pytest.approx(-90.0, abs=6.0)
     assert seen >= 3
