@@ -42,9 +42,14 @@ class _PolicyOption(Option):
 
 
 class ReachOption(_PolicyOption):
-    """Reach: goal P_pick; terminates on Eq. 20."""
+    """Reach: goal P_pick; terminates on Eq. 20. It cannot start where Eq. 20 already holds: its
+    termination set is outside its initiation set (it would end at once, having done nothing), so a
+    manager that masks what cannot start is sent on to the grasp."""
 
     name = "reach"
+
+    def can_start(self, obs: np.ndarray, info: Mapping[str, Any]) -> bool:
+        return not reach_done(obs[P_EE], obs[P_PICK])
 
     def termination(self, obs: np.ndarray, info: Mapping[str, Any]) -> Optional[Reason]:
         return Reason.SUCCESS if reach_done(obs[P_EE], obs[P_PICK]) else None  # Eq. 20

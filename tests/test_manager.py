@@ -300,6 +300,24 @@ def test_retry_manager_goes_back_to_reach_after_a_failure_and_releases_a_lucky_d
     dropped_in_bin = {"object_placed": True}
     assert m.choose(obs, dropped_in_bin, can, [_result("place", fail)]) == 3
     assert m.choose(obs, dropped_in_bin, can, [_result("place", fail), _result("release", ok)]) is None
+    # the hand already at P_pick (reach cannot start): straight to the grasp; neither can start: stop
+    no_reach = np.array([False, True, True, True])
+    assert m.choose(obs, {}, no_reach, [_result("grasp", fail)]) == 1
+    assert m.choose(obs, {}, np.array([False, False, True, True]), [_result("grasp", fail)]) is None
+
+
+def test_reach_cannot_start_where_eq20_already_holds():
+    """Reach's termination set (Eq. 20) is outside its initiation set: started there it would end at
+    once, and a learned manager over the trained options chose it again and again (cereal, drop:0.3)."""
+    from envs.layout import P_EE, P_PICK
+    from options import ReachOption
+
+    obs = np.zeros(52, np.float32)
+    obs[P_PICK] = [0.1, -0.25, 0.85]
+    obs[P_EE] = obs[P_PICK] + np.array([0.0, 0.0, 0.05], np.float32)
+    assert ReachOption().can_start(obs, {})
+    obs[P_EE] = obs[P_PICK] + np.array([0.005, -0.005, 0.01], np.float32)  # inside Eq. 20
+    assert not ReachOption().can_start(obs, {})
 
 
 def test_retry_manager_recovers_a_dropped_can_in_a_real_episode(pick_can):

@@ -37,6 +37,14 @@ class RetryManager(Manager):
         if info.get("object_placed"):
             return None if last is not None and last.option == "release" else RELEASE
         if last is None or last.reason is not Reason.SUCCESS:
-            return REACH
+            return self._again(can_start)
         nxt = {"reach": GRASP, "grasp": PLACE, "place": RELEASE}.get(last.option)
-        return REACH if nxt is None else nxt  # after a release that left the object outside its bin
+        return self._again(can_start) if nxt is None else nxt  # after a release that left the object outside its bin
+
+    @staticmethod
+    def _again(can_start: np.ndarray) -> Optional[int]:
+        """Start over: reach, or the grasp where the hand is already at P_pick (Eq. 20 holds, so reach
+        cannot start); None (stop) when neither can (fingers closed at P_pick)."""
+        if can_start[REACH]:
+            return REACH
+        return GRASP if can_start[GRASP] else None
