@@ -29,13 +29,10 @@ from hrl.train import checkpoint as ckpt  # noqa: E402
 
 
 def _subtree(model: Any, root: int) -> set[int]:
-    """Body ids of `root` and all its descendants."""
+    """Body ids of `root` and all its descendants (MuJoCo numbers a body after its parent)."""
     ids = {root}
-    for b in range(model.nbody):
-        p = b
-        while p > 0 and p not in ids:
-            p = model.body_parentid[p]
-        if p in ids:
+    for b in range(root + 1, model.nbody):
+        if model.body_parentid[b] in ids:
             ids.add(b)
     return ids
 
