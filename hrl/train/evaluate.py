@@ -148,7 +148,8 @@ def evaluate_policy_vec(cfg: TrainConfig, policy: Callable[[np.ndarray], np.ndar
     n = min(num_envs, episodes)
     assign = [list(range(w, episodes, n)) for w in range(n)]
     kw = option_env_kwargs(cfg)
-    fns = [functools.partial(_eval_env, cfg.option, kw, [EVAL_SEED_OFFSET + seed + e for e in a]) for a in assign]
+    seeds = [[EVAL_SEED_OFFSET + seed + e for e in a] for a in assign]  # worker w's reset seeds, in order
+    fns = [functools.partial(_eval_env, cfg.option, kw, s) for s in seeds]
     vec = PickPlaceVecEnv(fns)
     option = cfg.option
     tally = Tally(option)
@@ -168,7 +169,7 @@ def evaluate_policy_vec(cfg: TrainConfig, policy: Callable[[np.ndarray], np.ndar
                     if done_count[i] < len(assign[i]):
                         placed = option == "place" and term[i] and not lost[i] and info["object_placed"][i]
                         tally.add(info["object"][i], term[i], ep_len[i], lost[i], placed,
-                                  seed=EVAL_SEED_OFFSET + seed + assign[i][done_count[i]])
+                                  seed=seeds[i][done_count[i]])
                         done_count[i] += 1
                         bar.update(1)
                         bar.set_postfix(success=f"{tally.success_rate():.0%}")
