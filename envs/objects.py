@@ -21,8 +21,9 @@ class GraspSpec:
             (robosuite's `top_offset` of 3 cm understates it), so its grasp point is raised like the
             milk's, to 2.0 cm below the flat top: the hand housing starts 3.1 cm above the grip site,
             and at 2.5 cm below the top a hand 0.6 cm low (inside Eq. 20's 1.4 cm) rested its palm on
-            the top beside P_pick (5 of the 12 reach failures in 1,000 episodes). The box is 10 cm wide, wider than the 7.8 cm opening; its
-            narrow (3 cm) side is the body's local y axis (its mesh is turned a quarter about z).
+            the top beside P_pick (5 of the 12 reach failures in 1,000 episodes). The box is 10 cm
+            wide, wider than the 7.8 cm opening; its narrow (3 cm) side is the body's local y axis
+            (its mesh is turned a quarter about z).
             Objects without it fit either way, and the gripper turns to clear the bin walls.
     """
 
