@@ -126,6 +126,37 @@ def directed_yaw(yaw: float, reference: float = TURN_REFERENCE_YAW) -> float:
     return float((yaw - reference + np.pi / 2) % np.pi + reference - np.pi / 2)
 
 
+#: A hand that starts further than this from its home yaw (rad) is not at home (a re-reach after a
+#: drop): its turn reference is then 10 degrees clockwise of where it starts, not of home.
+START_YAW_TOLERANCE: float = np.radians(20.0)
+#: The Panda's wrist (joint 7) range is +-WRIST_LIMIT rad; a grasp yaw whose turn would take it
+#: more than WRIST_SLACK past either end (the hand would stop over 15 degrees short, more than
+#: the grasp tolerates) is swapped for its half turn.
+WRIST_LIMIT: float = 2.8973
+WRIST_SLACK: float = np.radians(15.0)
+
+
+def turn_reference(start_yaw: float) -> float:
+    """The reference of `directed_yaw` (rad) for a hand whose closing axis starts at `start_yaw`:
+    TURN_REFERENCE_YAW for a start from home (within START_YAW_TOLERANCE of HOME_YAW: every
+    episode's first reach), else 10 degrees clockwise of the start, so that the goal is the grasp
+    yaw's half turn nearer to where the hand is."""
+    off = (start_yaw - HOME_YAW + np.pi) % (2 * np.pi) - np.pi
+    return TURN_REFERENCE_YAW if abs(off) < START_YAW_TOLERANCE else float(start_yaw - (HOME_YAW - TURN_REFERENCE_YAW))
+
+
+def wrist_feasible_yaw(yaw: float, start_yaw: float, start_q7: float) -> float:
+    """`yaw`, or its half turn where turning the hand there from `start_yaw` would take the wrist
+    (joint 7, at `start_q7` rad) more than WRIST_SLACK past its range. The hand's yaw falls as q7
+    rises (1 rad per rad, measured with the gripper pointing down), so the turn ends near
+    q7 = start_q7 - turn. From home (q7 = 0.78) every turn `directed_yaw` asks for (at most
+    100 degrees clockwise, 80 counter-clockwise) is in range."""
+    turn = (yaw - start_yaw + np.pi) % (2 * np.pi) - np.pi
+    if abs(start_q7 - turn) > WRIST_LIMIT + WRIST_SLACK:
+        return float(yaw + np.pi)
+    return float(yaw)
+
+
 def release_point(lo: np.ndarray, hi: np.ndarray, base_xy: np.ndarray, bin_base_z: float) -> np.ndarray:
     """P_place (3,) in m: RELEASE_HEIGHT above the target bin quarter [lo, hi] (x, y), near its centre.
 

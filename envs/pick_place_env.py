@@ -15,7 +15,7 @@ from envs.rewards import (PLACE_WEIGHTS, REACH_WEIGHTS, align_term, check_yaw_sh
                           yaw_term)
 from envs.fast import FastStepper, fast_reset
 from envs.scene import HORIZON, TORQUE_SCALE, make_pick_place, reseed
-from envs.scripted import ArmRefs, yaw_error
+from envs.scripted import ArmRefs, hand_yaw, yaw_error
 
 TASKS: tuple[str, ...] = ("pick_place", "reach", "place")
 #: Horizon of the full task: reach (300) + grasp (30) + place (300) + release (40), rounded up.
@@ -24,8 +24,10 @@ PICK_PLACE_HORIZON: int = 700
 #: The object counts as out of the hand once its grasp point is this far from the grip site (m).
 DROP_DISTANCE: float = 0.05
 
-#: A start-state producer for the place task: drives `env` from a fresh reset to the state that
-#: the reach option and the grasp reach (Algorithm 1) and returns whether the object is held.
+#: A start-state producer: drives `env` from a fresh reset to the state an episode starts in and
+#: returns whether that state is usable (else the env resets and calls it again). For place: the
+#: state that the reach option and the grasp reach (Algorithm 1), usable when the object is held.
+#: For reach (optional): e.g. the state a drop during place leaves (`hrl.train.producers.AfterDrop`).
 StartState = Callable[["PickPlaceEnv"], bool]
 
 
@@ -125,8 +127,9 @@ class PickPlaceEnv(gym.Env):
         self._finger_act_idx = np.asarray(robot._ref_joint_gripper_actuator_indexes["right"])
         self._bin_base_z = float(rs.bin2_pos[2])
         self._base_xy = np.array(self.data.xpos[self.model.body(robot.robot_model.root_body).id][:2])
-        #: Centre (x, y) of the left bin and the inner half-extents of a bin (m), from the arena.
+        #: Centres (x, y) of the left (pick) and right (place) bins and the inner half-extents of a bin (m).
         self.bin1_xy = np.asarray(rs.bin1_pos[:2], dtype=np.float64)
+        self.bin2_xy = np.asarray(rs.bin2_pos[:2], dtype=np.float64)
         self.bin_half = np.asarray(rs.bin_size[:2], dtype=np.float64) / 2
 
     def _setup_object(self) -> None:
@@ -155,11 +158,26 @@ class PickPlaceEnv(gym.Env):
         """Whether the grasp yaw is one goal per episode, reached over a full turn (yaw_shape "directed")."""
         return self.yaw_shape == "directed"
 
+    def grasp_bin_xy(self) -> np.ndarray:
+        """Centre (x, y) of the bin whose walls the grasp must clear: the one nearer the object (m).
+
+        Always the left bin at the start of an episode; after a drop the object can lie in the right
+        bin, or on the table between the bins (then the nearer bin's wall is the one beside it)."""
+        xy = self.data.xpos[self._obj_body][:2]
+        near1 = np.linalg.norm(xy - self.bin1_xy) <= np.linalg.norm(xy - self.bin2_xy)
+        return self.bin1_xy if near1 else self.bin2_xy
+
     def grasp_yaw(self) -> float:
-        """World yaw (rad) the fingers' closing axis should have for the grasp (`envs.objects.grasp_yaw`;
-        with `full_turn_yaw`, the one of it and its half turn that `envs.objects.directed_yaw` picks)."""
-        g = objs.grasp_yaw(self.object_name, self.object_yaw(), self.p_pick()[:2], self.bin1_xy, self.bin_half)
-        return objs.directed_yaw(g) if self.full_turn_yaw else g
+        """World yaw (rad) the fingers' closing axis should have for the grasp (`envs.objects.grasp_yaw`,
+        beside the walls of `grasp_bin_xy`; with `full_turn_yaw`, the one of it and its half turn that
+        `envs.objects.directed_yaw` picks, with `turn_reference` and `wrist_feasible_yaw` for the
+        hand's pose at the episode's start: from home that is the home reference)."""
+        g = objs.grasp_yaw(self.object_name, self.object_yaw(), self.p_pick()[:2], self.grasp_bin_xy(),
+                           self.bin_half)
+        if not self.full_turn_yaw:
+            return g
+        return objs.wrist_feasible_yaw(objs.directed_yaw(g, objs.turn_reference(self._start_yaw)),
+                                       self._start_yaw, self._start_q7)
 
     def grasp_yaw_error(self) -> float:
         """Signed yaw error (rad) of the fingers' closing axis from `grasp_yaw`: in [-pi/2, pi/2), or
@@ -202,13 +220,17 @@ class PickPlaceEnv(gym.Env):
         TOPPLE_DEG from vertical (a lying cereal box is wider than the open gripper); "moving":
         faster than MOVING_SPEED (still falling: not yet any of those); else "upright".
         """
-        if self.object_placed():
-            return "placed"
-        if np.linalg.norm(self.data.cvel[self._obj_body][3:]) > MOVING_SPEED:
+        return "placed" if self.object_placed() else self.object_rest_state(self.data)
+
+    def object_rest_state(self, data: mujoco.MjData) -> str:
+        """"moving", "floor", "toppled" or "upright" (see `object_state`) for the object in `data`, this
+        env's MuJoCo data or a copy of it (`envs.start_states.settle_outcome`)."""
+        body = self._obj_body
+        if np.linalg.norm(data.cvel[body][3:]) > MOVING_SPEED:
             return "moving"
-        if self.data.xpos[self._obj_body][2] < self._bin_base_z - FLOOR_DROP:
+        if data.xpos[body][2] < self._bin_base_z - FLOOR_DROP:
             return "floor"
-        up = self.data.xmat[self._obj_body].reshape(3, 3)[2, 2]  # world z of the object's z axis
+        up = data.xmat[body].reshape(3, 3)[2, 2]  # world z of the object's z axis
         return "toppled" if up < np.cos(np.radians(TOPPLE_DEG)) else "upright"
 
     def goal(self, held: bool) -> tuple[np.ndarray, Any]:
@@ -233,6 +255,23 @@ class PickPlaceEnv(gym.Env):
             self._fast.step(action)
         else:
             self.robosuite.step(action)
+
+    def snapshot(self) -> tuple[mujoco.MjData, np.ndarray, int, float]:
+        """The simulation state, for `restore`: a copy of the MuJoCo data and robosuite's step bookkeeping
+        (the integrated gripper command, step counter and clock: see `envs.fast`)."""
+        rs = self.robosuite
+        d = mujoco.MjData(self.model)
+        mujoco.mj_copyData(d, self.model, self.data)
+        grip = np.array(rs.robots[0].gripper["right"].current_action, copy=True)
+        return d, grip, int(rs.timestep), float(rs.cur_time)
+
+    def restore(self, snap: tuple[mujoco.MjData, np.ndarray, int, float]) -> None:
+        """Return the simulation to a `snapshot` of this episode (same object, same goal): stepping on
+        from it is bit-identical to stepping on from when it was taken."""
+        rs = self.robosuite
+        d, grip, rs.timestep, rs.cur_time = snap
+        mujoco.mj_copyData(self.data, self.model, d)
+        rs.robots[0].gripper["right"].current_action = grip.copy()
 
     def _info(self, obs: np.ndarray, held: bool) -> dict[str, Any]:
         p_ee, p_pick = obs[P_EE], obs[P_PICK]
@@ -283,7 +322,8 @@ class PickPlaceEnv(gym.Env):
         if seed is not None:
             reseed(self.robosuite, seed)
             self._object_rng = np.random.default_rng([seed, 7])
-        tries = self.max_start_tries if (self.task == "place" and self.require_held) else 1
+        produced = self.task == "place" or (self.task == "reach" and self._start_state is not None)
+        tries = self.max_start_tries if produced and (self.task == "reach" or self.require_held) else 1
         for _ in range(tries):
             if self.fixed_object is None:
                 self.robosuite.object_id = int(self._object_rng.integers(len(objs.OBJECTS)))
@@ -292,23 +332,33 @@ class PickPlaceEnv(gym.Env):
             else:
                 self.robosuite.reset()
             self._setup_object()
-            if self.task != "place":
+            self._mark_start()  # the home pose, for the producer's own reach
+            if not produced:
                 break
-            held = self._produce_start_state()
-            if held or not self.require_held:
+            usable = self._produce_start_state()
+            if usable or (self.task == "place" and not self.require_held):
                 break
         else:
+            if self.task == "reach":
+                raise RuntimeError(f"reach task: the start-state producer gave no usable start state in {tries} "
+                                   "tries; check its settings (see `hrl.train.producers`)")
             raise RuntimeError(
                 f"place task: the start-state producer failed to grasp the object in {tries} tries; "
                 "check the reach policy (or pass require_held=False to start without the object)"
             )
         self._t = 0
         self._needs_reset = False
+        self._mark_start()  # where the start-state producer left the hand
         obs = self.observe()
         info = self._info(obs, self.object_held())
         #: The latest observation and info, for option runners that start mid-episode.
         self.last_obs, self.last_info = obs, info
         return obs, info
+
+    def _mark_start(self) -> None:
+        #: The hand's closing-axis yaw (rad) and wrist angle where the reach starts, for `grasp_yaw`.
+        self._start_yaw = hand_yaw(self.data.site_xmat[self.refs.site_id])
+        self._start_q7 = float(self.data.qpos[self.refs.qpos_idx[6]])
 
     def _produce_start_state(self) -> bool:
         if self._start_state is None:

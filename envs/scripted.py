@@ -70,10 +70,14 @@ def yaw_error(site_xmat: np.ndarray, yaw_target: float, full_turn: bool = False)
     The fingers close along the grip site's local x axis (measured: the finger bodies sit at
     +-2 cm along it); its projection on the horizontal plane gives the gripper's yaw.
     """
-    x_axis = site_xmat.reshape(3, 3)[:, 0]
-    yaw = np.arctan2(x_axis[1], x_axis[0])
     period = 2 * np.pi if full_turn else np.pi
-    return float((yaw_target - yaw + period / 2) % period - period / 2)
+    return float((yaw_target - hand_yaw(site_xmat) + period / 2) % period - period / 2)
+
+
+def hand_yaw(site_xmat: np.ndarray) -> float:
+    """World yaw (rad, in (-pi, pi]) of the gripper's closing axis, the grip site's local x axis (see `yaw_error`)."""
+    x_axis = site_xmat.reshape(3, 3)[:, 0]
+    return float(np.arctan2(x_axis[1], x_axis[0]))
 
 
 def pd_action(

@@ -67,3 +67,62 @@ def run_grasp(env: "PickPlaceEnv") -> bool:
 def scripted_reach_grasp(env: "PickPlaceEnv") -> bool:
     """The documented fallback producer: the scripted reacher, then the scripted grasp."""
     return run_reach(env) and run_grasp(env)
+
+
+#: Control steps a dropped object is given to come to rest in `settle_outcome` (2 s).
+SETTLE_STEPS: int = 40
+#: Speed (m/s) under which `settle_outcome` counts the object as at rest.
+SETTLED_SPEED: float = 0.01
+
+
+def drop_during_place(env: "PickPlaceEnv", policy: Callable[[np.ndarray], np.ndarray], drop_at: int,
+                      max_steps: int = HORIZON) -> bool:
+    """Carry the held object with the place `policy`, forcing the gripper open from step `drop_at` (1-based)
+    on, as `--perturb drop` does, until the object has left the hand (`DROP_DISTANCE` from the grip site).
+
+    Returns False if it never left the hand within `max_steps`, or if Eq. 21 held first (the place
+    ended before the drop, so a manager would not re-reach from there).
+    """
+    from envs.pick_place_env import DROP_DISTANCE
+    from envs.predicates import place_done
+    from envs.scripted import OPEN
+
+    for t in range(1, max_steps + 1):
+        p_ee = env.data.site_xpos[env.refs.site_id]
+        if place_done(p_ee, env.p_place):
+            return False
+        if t > drop_at and np.linalg.norm(p_ee - env.p_pick()) >= DROP_DISTANCE:
+            return True
+        action = np.array(policy(env.observe()), dtype=np.float64, copy=True)
+        if t >= drop_at:
+            action[7] = OPEN  # Eq. 11: the gripper, - opens
+        env.advance(env.check_action(action))
+    return False
+
+
+def settle_outcome(env: "PickPlaceEnv", steps: int = SETTLE_STEPS) -> str:
+    """Where the object would come to rest if the arm froze now, without changing `env`'s state.
+
+    Simulates a copy of the MuJoCo data for up to `steps` control steps (until the object has been at
+    rest for three) with the arm's joints pinned where they are and the finger controls unchanged. Returns one of `OBJECT_STATES` as `object_state`
+    classifies them ("placed": inside its target quarter of the right bin, robosuite's bounds).
+    """
+    import mujoco
+
+    m, d = env.model, mujoco.MjData(env.model)
+    mujoco.mj_copyData(d, m, env.data)
+    q, dof = env.refs.qpos_idx, env.refs.dof_idx
+    q0 = d.qpos[q].copy()
+    d.ctrl[env._arm_act_idx] = 0.0
+    substeps, body, still = int(round(1.0 / (env.robosuite.control_freq * m.opt.timestep))), env._obj_body, 0
+    for _ in range(steps):
+        for _ in range(substeps):
+            d.qpos[q], d.qvel[dof] = q0, 0.0
+            mujoco.mj_step(m, d)
+        # at rest for 3 control steps running (0.15 s): it will not move again
+        still = still + 1 if np.linalg.norm(d.cvel[body][3:]) < SETTLED_SPEED else 0
+        if still >= 3:
+            break
+    if not env.robosuite.not_in_bin(d.xpos[env._obj_body], env.target_bin):
+        return "placed"
+    return env.object_rest_state(d)

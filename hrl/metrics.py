@@ -51,10 +51,11 @@ def summarize(manager: str, seed: int, results: Sequence[EpisodeResult], wall_s:
 
 def failures(results: Sequence[EpisodeResult]) -> list[dict[str, Any]]:
     """The episodes that did not place their object: reset seed (replay one with `--seed` and
-    `--episodes 1 --log-mcap DIR`), object, where it lay at the end, and the options run as
-    `option:reason` in order."""
-    return [{"seed": r.seed, "object": r.object, "end_state": r.end_state,
-             "options": [f"{o.option}:{o.reason.value}" for o in r.options]}
+    `--episodes 1 --log-mcap DIR`), object, where it lay at the end, the episode's steps (the
+    horizon, `envs.pick_place_env.PICK_PLACE_HORIZON`, when time ran out), and the options run as
+    `option:reason:steps` in order."""
+    return [{"seed": r.seed, "object": r.object, "end_state": r.end_state, "steps": r.steps,
+             "options": [f"{o.option}:{o.reason.value}:{o.steps}" for o in r.options]}
             for r in results if not r.object_placed]
 
 

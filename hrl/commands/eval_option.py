@@ -26,6 +26,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of the first episode (default 0)")
     p.add_argument("--reach-checkpoint", default=None, metavar="PATH",
                    help="place: reach policy producing the start states (default: scripted reacher)")
+    p.add_argument("--after-drop", type=float, default=0.0, metavar="P",
+                   help="reach: start this fraction of the episodes where a drop during place leaves the arm and "
+                        "the object (the re-reach of `hrl run --perturb drop`; 1 = all; default 0: from home)")
+    p.add_argument("--place-checkpoint", default=None, metavar="PATH",
+                   help="reach with --after-drop: the place policy that carries the object until the drop "
+                        "(default: the scripted place)")
     p.add_argument("--object", default=None, help="fix the object (default: random per episode)")
     p.add_argument("--num-envs", type=int, default=1, metavar="N",
                    help="run the episodes in N worker processes (checkpoints only; same results as 1; default 1)")
@@ -50,10 +56,18 @@ def main(args: argparse.Namespace) -> int:
     if args.num_envs > 1 and (ck is None or args.log_mcap):
         raise UserError("--num-envs > 1 needs a checkpoint and no --log-mcap: the scripted controller and MCAP "
                         "logging need the env in this process; use --num-envs 1")
+    if (args.after_drop or args.place_checkpoint) and args.option != "reach":
+        raise UserError("--after-drop and --place-checkpoint are for the reach option (where a re-reach starts)")
+    if not 0.0 <= args.after_drop <= 1.0:
+        raise UserError(f"--after-drop must be a probability in [0, 1], got {args.after_drop}")
     res = evaluate_checkpoint(args.option, ck, args.episodes, args.seed, args.reach_checkpoint, args.object,
-                              log_mcap=args.log_mcap, num_envs=args.num_envs)
+                              log_mcap=args.log_mcap, num_envs=args.num_envs, after_drop=args.after_drop,
+                              place_checkpoint=args.place_checkpoint)
     for k, v in res.items():
         if k == "per_object":
+            continue
+        if k == "failures":  # one row per failed episode: the count here, the seeds in --json
+            print(f"{k:>20}: {len(v)}" + (" (reset seeds in --json)" if v and not args.json else ""))
             continue
         print(f"{k:>20}: {v:.4f}" if isinstance(v, float) else f"{k:>20}: {v}")
     for obj, r in res["per_object"].items():

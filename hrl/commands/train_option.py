@@ -29,6 +29,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="place: the paper's variant, train from the reached state without grasping the object")
     p.add_argument("--success-bonus", type=float, default=None,
                    help="reward added on the step that meets Eq. 20/21 (default 0: the paper's reward)")
+    p.add_argument("--init-from", default=None, metavar="CKPT",
+                   help="start from another run's ckpt_*.pt (agent, replay buffer, demonstrations): fine-tuning")
     p.add_argument("--object", default=None, help="fix the object (default: random per episode)")
     p.add_argument("--num-envs", type=int, default=None, help="envs stepped in parallel worker processes (default 1)")
 
@@ -51,7 +53,7 @@ def resolve(args: argparse.Namespace):
     train_d["seed"] = args.seed
     for key, val in (("steps", args.steps), ("reach_checkpoint", args.reach_checkpoint),
                      ("success_bonus", args.success_bonus), ("object", args.object),
-                     ("num_envs", args.num_envs)):
+                     ("num_envs", args.num_envs), ("init_from", args.init_from)):
         if val is not None:
             train_d[key] = val
     if args.without_object:

@@ -38,6 +38,16 @@ class TrainConfig:
     align_weight: float = 0.0
     """reach only: weight of the align-before-descending term (`envs.rewards.align_term`): a cost for being
     low over the object while turned more than 20 degrees from the grasp yaw; 0 is the paper's reward."""
+    after_drop: float = 0.0
+    """reach only: the fraction of episodes that start where a drop during place leaves the arm and the
+    object (`hrl.train.producers.AfterDrop`): the re-reach a manager makes under `--perturb drop`.
+    0 (the default) starts every episode from home, as the paper does."""
+    place_checkpoint: Optional[str] = None
+    """reach with after_drop > 0: the place policy whose carry is interrupted; None uses the scripted place."""
+    init_from: Optional[str] = None
+    """A checkpoint (ckpt_*.pt of `hrl train-option`, same option) whose agent (weights, optimizers,
+    observation statistics) and demonstrations this run starts from, with an empty replay buffer:
+    fine-tuning, e.g. with after_drop. `steps` counts this run's own steps. None: a fresh agent."""
     object: Optional[str] = None
     """Fix the object (milk, bread, cereal, can); None draws one per episode as the paper does."""
     reach_checkpoint: Optional[str] = None
@@ -66,6 +76,10 @@ class TrainConfig:
         from envs.rewards import check_yaw_shape
 
         check_yaw_shape(self.yaw_shape)
+        if not 0.0 <= self.after_drop <= 1.0:
+            raise ValueError(f"after_drop must be a probability in [0, 1], got {self.after_drop}")
+        if self.option != "reach" and (self.after_drop or self.place_checkpoint):
+            raise ValueError("after_drop and place_checkpoint are reach settings (where a re-reach starts)")
         if min(self.steps, self.checkpoint_every, self.keep_checkpoints, self.num_envs) < 1:
             raise ValueError("steps, checkpoint_every, keep_checkpoints and num_envs must be >= 1")
 

@@ -181,13 +181,18 @@ def evaluate_policy_vec(cfg: TrainConfig, policy: Callable[[np.ndarray], np.ndar
 
 def evaluate_checkpoint(option: str, checkpoint: Optional[str | Path], episodes: int, seed: int,
                         reach_checkpoint: Optional[str] = None, object: Optional[str] = None,
-                        log_mcap: Optional[str] = None, num_envs: int = 1) -> dict[str, Any]:
+                        log_mcap: Optional[str] = None, num_envs: int = 1, after_drop: float = 0.0,
+                        place_checkpoint: Optional[str] = None) -> dict[str, Any]:
     """Evaluate an option checkpoint (or the scripted controller when `checkpoint` is None).
+
+    reach with `after_drop` > 0: that fraction of the episodes start where a drop during place (by
+    `place_checkpoint`, or the scripted place) leaves the arm and the object (`TrainConfig.after_drop`).
 
     `num_envs` > 1 runs the episodes in worker processes (`evaluate_policy_vec`; checkpoints only,
     no MCAP logging), with the same results as one env.
     """
-    cfg = TrainConfig(option=option, seed=seed, reach_checkpoint=reach_checkpoint, object=object)
+    cfg = TrainConfig(option=option, seed=seed, reach_checkpoint=reach_checkpoint, object=object,
+                      after_drop=after_drop, place_checkpoint=place_checkpoint)
     if num_envs > 1:
         if checkpoint is None or log_mcap:
             raise ValueError("--num-envs > 1 evaluates checkpoints without --log-mcap; the scripted controller "

@@ -17,30 +17,12 @@ from hrl.progress import progress
 from hrl.sac import NonFiniteLossError, ReplayBuffer, SACAgent, SACConfig
 from hrl.train import checkpoint as ckpt
 from hrl.train.config import TrainConfig
+from hrl.train.producers import AfterDrop, ReachThenGrasp
 
 #: Exit status of a run stopped by a non-finite loss.
 EXIT_NAN = 3
 #: Demonstration episodes use seeds apart from training's and evaluation's.
 DEMO_SEED_OFFSET = 2 * 10**9
-
-
-class ReachThenGrasp:
-    """Picklable place-task start-state producer (Algorithm 1): a trained reach policy, then the grasp.
-
-    The policy is loaded lazily, so the producer can be sent to vector-env worker processes.
-    """
-
-    def __init__(self, reach_checkpoint: Optional[str], grasp: bool = True) -> None:
-        self.reach_checkpoint, self.grasp = reach_checkpoint, grasp
-        self._policy: Any = None
-
-    def __call__(self, env: Any) -> bool:
-        from envs.start_states import run_grasp, run_reach
-
-        if self.reach_checkpoint is not None and self._policy is None:
-            self._policy = ckpt.load_policy(self.reach_checkpoint)
-        reached = run_reach(env, self._policy)  # None: the scripted reacher
-        return reached and (run_grasp(env) if self.grasp else True)
 
 
 def option_env_kwargs(cfg: TrainConfig) -> dict[str, Any]:
@@ -51,6 +33,8 @@ def option_env_kwargs(cfg: TrainConfig) -> dict[str, Any]:
         kw["yaw_shape"] = cfg.yaw_shape
     if cfg.option == "reach" and cfg.align_weight:
         kw["align_weight"] = cfg.align_weight
+    if cfg.option == "reach" and cfg.after_drop > 0:
+        kw["start_state"] = AfterDrop(cfg.after_drop, cfg.place_checkpoint)
     if cfg.option == "place":
         kw.update(start_state=ReachThenGrasp(cfg.reach_checkpoint, grasp=cfg.place_with_object),
                   require_held=cfg.place_with_object)
@@ -110,8 +94,12 @@ class Trainer:
         self.recent_success: deque[float] = deque(maxlen=20)
         self.recent_return: deque[float] = deque(maxlen=20)
         self.curve: list[dict[str, float]] = []
-        if resume:
+        if resume and ckpt.newest(self.run_dir) is not None:
             self._resume()
+        elif resume:
+            print(f"no checkpoint in {self.run_dir}; starting a new run", file=sys.stderr)
+        if self.step == 0 and cfg.init_from:
+            self._init_from(cfg.init_from)
         write_text_atomic(self.run_dir / "config.json",
                           json.dumps({"train": cfg.to_dict(), "sac": sac.to_dict()}, indent=2) + "\n")
         from torch.utils.tensorboard import SummaryWriter
@@ -141,17 +129,40 @@ class Trainer:
         ckpt.prune(self.run_dir, self.cfg.keep_checkpoints)
         return path
 
-    def _resume(self) -> None:
-        path = ckpt.newest(self.run_dir)
-        if path is None:
-            print(f"no checkpoint in {self.run_dir}; starting a new run", file=sys.stderr)
-            return
-        state = ckpt.load(path)
+    def _load_data(self, state: dict[str, Any], replay: bool = True) -> None:
+        """The agent, replay buffer (if `replay`) and demonstrations of a checkpoint's `state`."""
         self.agent.load_state_dict(state["agent"])
-        if state.get("buffer") is not None:
+        if replay and state.get("buffer") is not None:
             self.buffer.load_state_dict(state["buffer"])
         if state.get("demos") is not None:
+            self.demos = ReplayBuffer(self.demos.obs_dim, self.demos.act_dim, int(state["demos"]["capacity"]))
             self.demos.load_state_dict(state["demos"])
+
+    def _init_from(self, path: str) -> None:
+        """Start from another run's checkpoint (`TrainConfig.init_from`): its agent and demonstrations,
+        this run's counters, an empty replay buffer.
+
+        The replay buffer starts empty so that this run's episodes (e.g. with new start states) are
+        what the updates sample, not a small part of the other run's; its demonstrations stay in the
+        behaviour-cloning term and grow by this run's `demo_steps`, which are collected next.
+        """
+        state = ckpt.load(path)
+        option = state.get("train_config", {}).get("option")
+        if option != self.cfg.option:
+            raise ValueError(f"init_from {path} is a checkpoint of the {option!r} option, not {self.cfg.option!r}")
+        self._load_data(state, replay=False)
+        old = self.demos
+        self.demos = ReplayBuffer(old.obs_dim, old.act_dim, len(old) + max(self.cfg.demo_steps, 1))
+        n = len(old)
+        if n:
+            self.demos.add_batch(old.obs[:n], old.actions[:n], old.rewards[:n], old.next_obs[:n],
+                                 old.terminated[:n], old.truncated[:n])
+        print(f"initialised from {path}: its agent and {n} demonstration transitions", file=sys.stderr)
+
+    def _resume(self) -> None:
+        path = ckpt.newest(self.run_dir)
+        state = ckpt.load(path)
+        self._load_data(state)
         self.step, self.episode = int(state["step"]), int(state["episode"])
         self.rng.bit_generator.state = state["rng"]
         self.curve = list(state.get("curve", []))
