@@ -7,7 +7,8 @@ from typing import Any, Optional
 
 ASSETS = Path(__file__).resolve().parent / "assets"
 #: The trained option policies that `hrl run` uses when no checkpoint is given.
-SHIPPED = {"reach": ASSETS / "reach.pt", "place": ASSETS / "place.pt", "manager": ASSETS / "manager.pt"}
+SHIPPED = {"reach": ASSETS / "reach.pt", "place": ASSETS / "place.pt", "manager": ASSETS / "manager.pt",
+           "reach_recovery": ASSETS / "reach_recovery.pt"}
 
 
 def shown(path: Optional[Path]) -> str:
@@ -40,9 +41,32 @@ def resolve_checkpoint(option: str, given: Optional[str], scripted: bool) -> Opt
     )
 
 
-def load_options(reach: Optional[Path], place: Optional[Path]) -> Any:
-    """The option list (reach, grasp, place, release) with these checkpoints (None: scripted)."""
+def resolve_recovery(given: Optional[str], reach_given: Optional[str], scripted: bool) -> Optional[Path]:
+    """The reach policy for re-reaches that start away from home (`options.ByStartPose`), or None (the
+    reach policy for every reach): the given one ('none' for None), else the shipped one unless
+    the reach is scripted or given (a reach of one's own runs every reach)."""
+    if given is not None:
+        if given == "none":
+            return None
+        p = Path(given)
+        if not p.is_file():
+            raise FileNotFoundError(f"--reach-recovery-checkpoint {given} does not exist")
+        return p
+    if scripted or reach_given is not None or not SHIPPED["reach_recovery"].is_file():
+        return None
+    return SHIPPED["reach_recovery"]
+
+
+def load_options(reach: Optional[Path], place: Optional[Path], reach_recovery: Optional[Path] = None) -> Any:
+    """The option list (reach, grasp, place, release) with these checkpoints (None: scripted).
+
+    With `reach_recovery`, a reach that starts away from home runs that policy (`options.ByStartPose`).
+    """
     from hrl.stack import build_options
     from hrl.train.checkpoint import load_policy
+    from options.policies import ByStartPose
 
-    return build_options(None if reach is None else load_policy(reach), None if place is None else load_policy(place))
+    reach_policy = None if reach is None else load_policy(reach)
+    if reach_policy is not None and reach_recovery is not None:
+        reach_policy = ByStartPose(reach_policy, load_policy(reach_recovery))
+    return build_options(reach_policy, None if place is None else load_policy(place))

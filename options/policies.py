@@ -24,6 +24,32 @@ class Scripted(Protocol):
     def __call__(self, obs: np.ndarray) -> np.ndarray: ...
 
 
+#: A reach that starts with every arm joint within this of its home angle (rad) starts from home
+#: (robosuite's start noise is 0.02 rad); after a drop the carry has moved the arm well beyond it.
+HOME_JOINT_TOLERANCE: float = 0.25
+
+
+class ByStartPose:
+    """A reach policy in two parts, chosen when the option starts: `home` where the arm starts at its
+    home pose (every episode's first reach), `away` elsewhere (a re-reach after a drop or a failed
+    grasp, which the policy trained from home rarely completes; `hrl.train.producers.AfterDrop`)."""
+
+    def __init__(self, home: Policy, away: Policy) -> None:
+        self.home, self.away = home, away
+        self.active: Policy = home
+
+    def bind(self, env: Any) -> None:
+        q = env.data.qpos[env.refs.qpos_idx]
+        q_home = np.asarray(env.robosuite.robots[0].init_qpos)
+        self.active = self.home if np.abs(q - q_home).max() < HOME_JOINT_TOLERANCE else self.away
+        bind = getattr(self.active, "bind", None)
+        if bind is not None:
+            bind(env)
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        return self.active(obs)
+
+
 class ScriptedReach:
     """The fallback reach policy: operational-space control to P_pick from above (`envs.scripted`)."""
 

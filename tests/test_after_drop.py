@@ -168,3 +168,29 @@ def test_after_drop_goal_yaw_is_within_the_wrists_reach():
             assert abs(turn) <= np.radians(180)
     finally:
         env.close()
+
+
+def test_by_start_pose_runs_the_recovery_policy_only_away_from_home(reach_can):
+    from options import ByStartPose
+
+    home = lambda obs: np.full(8, 0.1, dtype=np.float32)  # noqa: E731
+    away = lambda obs: np.full(8, -0.1, dtype=np.float32)  # noqa: E731
+    pol = ByStartPose(home, away)
+    obs, _ = reach_can.reset(seed=0)
+    pol.bind(reach_can)
+    assert pol(obs)[0] == pytest.approx(0.1)  # every episode's first reach starts from home
+    reach_can.data.qpos[reach_can.refs.qpos_idx[0]] += 0.5  # the arm turned away, as after a carry
+    pol.bind(reach_can)
+    assert pol(obs)[0] == pytest.approx(-0.1)
+
+
+def test_recovery_reach_is_the_shipped_default_unless_a_reach_is_given(tmp_path):
+    from hrl.defaults import SHIPPED, resolve_recovery
+
+    assert resolve_recovery(None, None, scripted=True) is None
+    assert resolve_recovery(None, "my_reach.pt", scripted=False) is None  # one's own reach runs every reach
+    assert resolve_recovery("none", None, scripted=False) is None
+    if SHIPPED["reach_recovery"].is_file():
+        assert resolve_recovery(None, None, scripted=False) == SHIPPED["reach_recovery"]
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        resolve_recovery(str(tmp_path / "missing.pt"), None, scripted=False)

@@ -28,6 +28,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="use the scripted reach and place controllers instead of trained policies")
     p.add_argument("--reach-checkpoint", default=None, metavar="PATH",
                    help="reach policy (default: the shipped hrl/assets/reach.pt)")
+    p.add_argument("--reach-recovery-checkpoint", default=None, metavar="PATH",
+                   help="reach policy for a reach that starts away from home, e.g. after a drop (default: the "
+                        "shipped hrl/assets/reach_recovery.pt unless --reach-checkpoint or --scripted is given; "
+                        "'none': the reach policy for every reach)")
     p.add_argument("--place-checkpoint", default=None, metavar="PATH",
                    help="place policy (default: the shipped hrl/assets/place.pt)")
     p.add_argument("--json", default=None, metavar="FILE", help="also write the results as JSON to FILE")
@@ -67,11 +71,16 @@ def main(args: argparse.Namespace) -> int:
     perturbations = parse_perturbs(args.perturb)  # a bad value is a ValueError that names the valid forms
     reach_ck = resolve_checkpoint("reach", args.reach_checkpoint, args.scripted)
     place_ck = resolve_checkpoint("place", args.place_checkpoint, args.scripted)
-    from hrl.defaults import shown
+    from hrl.defaults import resolve_recovery, shown
 
-    print(f"options: reach={shown(reach_ck)}, place={shown(place_ck)}"
+    recovery_ck = resolve_recovery(args.reach_recovery_checkpoint, args.reach_checkpoint, args.scripted)
+    if recovery_ck is not None and reach_ck is None:
+        raise UserError("--reach-recovery-checkpoint needs a trained reach (not --scripted)")
+    print(f"options: reach={shown(reach_ck)}"
+          + (f" (away from home: {shown(recovery_ck)})" if recovery_ck is not None else "")
+          + f", place={shown(place_ck)}"
           + (f"; perturb: {', '.join(map(str, perturbations))}" if perturbations else ""))
-    summaries = [_run(name, args, reach_ck, place_ck, perturbations) for name in managers]
+    summaries = [_run(name, args, reach_ck, place_ck, perturbations, recovery_ck) for name in managers]
     print(format_table(summaries))
     if args.json:
         out = summaries[0] if len(summaries) == 1 else summaries
@@ -80,7 +89,7 @@ def main(args: argparse.Namespace) -> int:
     return 0
 
 
-def _run(name: str, args: argparse.Namespace, reach_ck, place_ck, perturbations) -> dict:
+def _run(name: str, args: argparse.Namespace, reach_ck, place_ck, perturbations, recovery_ck=None) -> dict:
     """Episodes seed, seed+1, ... with manager `name`; the same seeds (and perturbation draws) for every manager."""
     import envs
     from hrl.defaults import load_options
@@ -91,7 +100,7 @@ def _run(name: str, args: argparse.Namespace, reach_ck, place_ck, perturbations)
     from hrl.progress import progress
 
     env = envs.make("pick_place", seed=args.seed, object=args.object)
-    env, options = apply_perturbations(env, load_options(reach_ck, place_ck), perturbations, seed=args.seed)
+    env, options = apply_perturbations(env, load_options(reach_ck, place_ck, recovery_ck), perturbations, seed=args.seed)
     if name == "learned":
         from hrl.managers.learned import LearnedManager
 
@@ -106,6 +115,8 @@ def _run(name: str, args: argparse.Namespace, reach_ck, place_ck, perturbations)
     from hrl.mcaplog import EpisodeLogger, episode_outcome, episode_path, file_digest
 
     checkpoints = {"reach": file_digest(reach_ck), "place": file_digest(place_ck)}
+    if recovery_ck is not None:
+        checkpoints["reach_recovery"] = file_digest(recovery_ck)
     if name == "learned":
         checkpoints["manager"] = file_digest(manager.checkpoint)
     results = []
@@ -131,4 +142,6 @@ def _run(name: str, args: argparse.Namespace, reach_ck, place_ck, perturbations)
     from hrl.defaults import shown
 
     summary["options"] = {"reach": shown(reach_ck), "place": shown(place_ck)}
+    if recovery_ck is not None:
+        summary["options"]["reach_recovery"] = shown(recovery_ck)
     return summary
