@@ -2,7 +2,8 @@
 # Regenerate the manager tables of the README, two runs at a time (one per core; about 75 min on 2 cores):
 #   results/managers/{nominal,drop03}.{json,txt}: fixed, retry, learned over the scripted options,
 #     500 episodes, seeds 10000-10499 (nominal, and drop:0.3);
-#   results/pipeline/{fixed,learned}.{json,txt}: the shipped trained options, 500 episodes, seeds 20000-20499;
+#   results/pipeline/{fixed,learned}.{json,txt}: the shipped trained options (reach, recovery reach, place),
+#     500 episodes, seeds 20000-20499;
 #   results/pipeline/drop03_{fixed,learned}.{json,txt}: the shipped trained options under drop:0.3,
 #     500 episodes, seeds 10000-10499.
 set -euo pipefail
