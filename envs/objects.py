@@ -142,7 +142,9 @@ def turn_reference(start_yaw: float) -> float:
     episode's first reach), else 10 degrees clockwise of the start, so that the goal is the grasp
     yaw's half turn nearer to where the hand is."""
     off = (start_yaw - HOME_YAW + np.pi) % (2 * np.pi) - np.pi
-    return TURN_REFERENCE_YAW if abs(off) < START_YAW_TOLERANCE else float(start_yaw - (HOME_YAW - TURN_REFERENCE_YAW))
+    if abs(off) < START_YAW_TOLERANCE:
+        return TURN_REFERENCE_YAW
+    return float(start_yaw - (HOME_YAW - TURN_REFERENCE_YAW))
 
 
 def wrist_feasible_yaw(yaw: float, start_yaw: float, start_q7: float) -> float:

@@ -356,7 +356,7 @@ class PickPlaceEnv(gym.Env):
         return obs, info
 
     def _mark_start(self) -> None:
-        #: The hand's closing-axis yaw (rad) and wrist angle where the reach starts, for `grasp_yaw`.
+        """Record the hand's closing-axis yaw (rad) and wrist angle (rad) where the reach starts, for `grasp_yaw`."""
         self._start_yaw = hand_yaw(self.data.site_xmat[self.refs.site_id])
         self._start_q7 = float(self.data.qpos[self.refs.qpos_idx[6]])
 

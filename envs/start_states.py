@@ -104,8 +104,9 @@ def settle_outcome(env: "PickPlaceEnv", steps: int = SETTLE_STEPS) -> str:
     """Where the object would come to rest if the arm froze now, without changing `env`'s state.
 
     Simulates a copy of the MuJoCo data for up to `steps` control steps (until the object has been at
-    rest for three) with the arm's joints pinned where they are and the finger controls unchanged. Returns one of `OBJECT_STATES` as `object_state`
-    classifies them ("placed": inside its target quarter of the right bin, robosuite's bounds).
+    rest for three) with the arm's joints pinned where they are and the finger controls unchanged.
+    Returns one of `OBJECT_STATES` as `object_state` classifies them ("placed": inside its target
+    quarter of the right bin, by robosuite's bounds).
     """
     import mujoco
 
@@ -123,6 +124,6 @@ def settle_outcome(env: "PickPlaceEnv", steps: int = SETTLE_STEPS) -> str:
         still = still + 1 if np.linalg.norm(d.cvel[body][3:]) < SETTLED_SPEED else 0
         if still >= 3:
             break
-    if not env.robosuite.not_in_bin(d.xpos[env._obj_body], env.target_bin):
+    if not env.robosuite.not_in_bin(d.xpos[body], env.target_bin):
         return "placed"
     return env.object_rest_state(d)

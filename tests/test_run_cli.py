@@ -69,7 +69,8 @@ def test_run_json_lists_the_unplaced_episodes_with_their_options():
     ok = EpisodeResult(seed=7, object="can", target_bin=3, options=[opt("reach", Reason.SUCCESS)],
                        object_placed=True, end_state="placed")
     bad = EpisodeResult(seed=8, object="milk", target_bin=0, end_state="toppled", steps=9,
-                        options=[opt("reach", Reason.SUCCESS), opt("grasp", Reason.SUCCESS), opt("place", Reason.FAILED)])
+                        options=[opt("reach", Reason.SUCCESS), opt("grasp", Reason.SUCCESS),
+                                 opt("place", Reason.FAILED)])
     res = summarize("fixed", 7, [ok, bad], 1.0)
     assert res["failures"] == [{"seed": 8, "object": "milk", "end_state": "toppled", "steps": 9,
                                 "options": ["reach:success:3", "grasp:success:3", "place:failed:3"]}]
