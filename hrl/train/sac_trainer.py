@@ -94,8 +94,9 @@ class Trainer:
         self.recent_success: deque[float] = deque(maxlen=20)
         self.recent_return: deque[float] = deque(maxlen=20)
         self.curve: list[dict[str, float]] = []
-        if resume and ckpt.newest(self.run_dir) is not None:
-            self._resume()
+        newest = ckpt.newest(self.run_dir) if resume else None
+        if newest is not None:
+            self._resume(newest)
         elif resume:
             print(f"no checkpoint in {self.run_dir}; starting a new run", file=sys.stderr)
         if self.step == 0 and cfg.init_from:
@@ -159,8 +160,7 @@ class Trainer:
                                  old.terminated[:n], old.truncated[:n])
         print(f"initialised from {path}: its agent and {n} demonstration transitions", file=sys.stderr)
 
-    def _resume(self) -> None:
-        path = ckpt.newest(self.run_dir)
+    def _resume(self, path: Path) -> None:
         state = ckpt.load(path)
         self._load_data(state)
         self.step, self.episode = int(state["step"]), int(state["episode"])
