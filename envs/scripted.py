@@ -24,15 +24,17 @@ GRASP_ACTION: np.ndarray = np.array([0, 0, 0, 0, 0, 0, 0, 0.5], dtype=np.float32
 GRASP_DAMPING: float = 30.0
 
 
-def grasp_action(qdot: np.ndarray, torque_scale: float) -> np.ndarray:
+def grasp_action(qdot: np.ndarray, torque_scale: float, gripper: float = float(GRASP_ACTION[7])) -> np.ndarray:
     """Section 4.3's grasp action (8,) float32: the arm braked still, the gripper closing at +0.5.
 
     Args:
         qdot: the seven arm joint velocities (rad/s).
         torque_scale: Nm per unit of action (`envs.TORQUE_SCALE`).
+        gripper: the gripper action (Eq. 11); `OPEN` brakes the arm with the fingers open instead.
     """
     a = GRASP_ACTION.copy()
     a[:7] = np.clip(-GRASP_DAMPING * np.asarray(qdot, dtype=np.float64) / torque_scale, -1.0, 1.0)
+    a[7] = gripper
     return a
 #: Gripper action that opens the fingers (Eq. 11: negative opens).
 OPEN: float = -1.0

@@ -18,6 +18,7 @@ import envs
 from envs.scripted import OPEN, grasp_action
 from hrl.defaults import load_options, resolve_checkpoint
 from hrl.perturb import apply_perturbations, parse_perturbs
+from options.base import Reason
 from options.runner import run_option
 
 
@@ -33,18 +34,16 @@ def main(episodes: int, seed0: int, out: str) -> None:
         results = []
         for option in opts[:3]:  # reach, grasp, place
             results.append(run_option(env, option))
-            if results[-1].reason.value != "success":
+            if results[-1].reason is not Reason.SUCCESS:
                 break
         if len(results) < 3:
             counts["failed before place"] += 1
             continue
-        if results[-1].reason.value == "success":
+        if results[-1].reason is Reason.SUCCESS:
             counts["placed before the drop"] += 1
             continue
         for _ in range(60):  # the arm braked, the gripper open: nothing done after the drop
-            a = grasp_action(base.data.qvel[base.refs.dof_idx], base.torque_scale)
-            a[7] = OPEN
-            base.advance(a)
+            base.advance(grasp_action(base.data.qvel[base.refs.dof_idx], base.torque_scale, gripper=OPEN))
         state = base.object_state()
         counts[state] += 1
         rows.append({"seed": seed0 + i, "object": base.object_name, "state": state})

@@ -1,7 +1,5 @@
 """Reach start states after a drop (the re-reach of `--perturb drop`), snapshots, and fine-tuning from a checkpoint."""
 
-import json
-
 import numpy as np
 import pytest
 
@@ -50,9 +48,7 @@ def test_settle_outcome_leaves_the_state_alone_and_restore_is_exact(drop_env):
     from envs.scripted import OPEN, grasp_action
 
     def a():  # joints braked, gripper open
-        b = grasp_action(u.data.qvel[u.refs.dof_idx], u.torque_scale)
-        b[7] = OPEN
-        return b
+        return grasp_action(u.data.qvel[u.refs.dof_idx], u.torque_scale, gripper=OPEN)
 
     for _ in range(10):
         u.advance(a())

@@ -100,7 +100,8 @@ def _run(name: str, args: argparse.Namespace, reach_ck, place_ck, perturbations,
     from hrl.progress import progress
 
     env = envs.make("pick_place", seed=args.seed, object=args.object)
-    env, options = apply_perturbations(env, load_options(reach_ck, place_ck, recovery_ck), perturbations, seed=args.seed)
+    options = load_options(reach_ck, place_ck, recovery_ck)
+    env, options = apply_perturbations(env, options, perturbations, seed=args.seed)
     if name == "learned":
         from hrl.managers.learned import LearnedManager
 

@@ -30,7 +30,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--success-bonus", type=float, default=None,
                    help="reward added on the step that meets Eq. 20/21 (default 0: the paper's reward)")
     p.add_argument("--init-from", default=None, metavar="CKPT",
-                   help="start from another run's ckpt_*.pt (agent, replay buffer, demonstrations): fine-tuning")
+                   help="start from another run's ckpt_*.pt (its agent and demonstrations, a fresh replay buffer): "
+                        "fine-tuning")
     p.add_argument("--object", default=None, help="fix the object (default: random per episode)")
     p.add_argument("--num-envs", type=int, default=None, help="envs stepped in parallel worker processes (default 1)")
 
