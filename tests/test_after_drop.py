@@ -190,3 +190,27 @@ def test_recovery_reach_is_the_shipped_default_unless_a_reach_is_given(tmp_path)
         assert resolve_recovery(None, None, scripted=False) == SHIPPED["reach_recovery"]
     with pytest.raises(FileNotFoundError, match="does not exist"):
         resolve_recovery(str(tmp_path / "missing.pt"), None, scripted=False)
+
+
+def test_train_manager_copies_run_the_recovery_reach_away_from_home(tmp_path):
+    """A manager is trained over the reach option `hrl run` runs: ByStartPose when a recovery reach is set."""
+    from hrl.defaults import SHIPPED
+    from hrl.managers.learned import TrainManagerConfig, real_copy_factory
+    from options import ByStartPose
+
+    if not (SHIPPED["reach"].is_file() and SHIPPED["reach_recovery"].is_file()):
+        pytest.skip("needs the shipped reach and recovery reach")
+    cfg = TrainManagerConfig(run_dir=str(tmp_path), reach_checkpoint=str(SHIPPED["reach"]),
+                             reach_recovery_checkpoint=str(SHIPPED["reach_recovery"]))
+    env, options = real_copy_factory(cfg)(0)
+    try:
+        reach = next(o for o in options if o.name == "reach")
+        assert isinstance(reach.policy, ByStartPose)
+        env_plain, plain = real_copy_factory(TrainManagerConfig(run_dir=str(tmp_path),
+                                                                reach_checkpoint=str(SHIPPED["reach"])))(1)
+        env_plain.close()
+        assert not isinstance(next(o for o in plain if o.name == "reach").policy, ByStartPose)
+    finally:
+        env.close()
+    with pytest.raises(ValueError, match="needs a trained reach_checkpoint"):
+        TrainManagerConfig(run_dir=str(tmp_path), reach_recovery_checkpoint=str(SHIPPED["reach_recovery"]))

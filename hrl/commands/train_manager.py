@@ -32,6 +32,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "with no checkpoint given and none shipped in hrl/assets)")
     p.add_argument("--reach-checkpoint", default=None, metavar="PATH",
                    help="reach policy (default: the shipped hrl/assets/reach.pt, else scripted)")
+    p.add_argument("--reach-recovery-checkpoint", default=None, metavar="PATH",
+                   help="reach policy for a reach that starts away from home, as `hrl run` uses it (default: the "
+                        "shipped hrl/assets/reach_recovery.pt unless --reach-checkpoint or --scripted is given; "
+                        "'none': the reach policy for every reach)")
     p.add_argument("--place-checkpoint", default=None, metavar="PATH",
                    help="place policy (default: the shipped hrl/assets/place.pt, else scripted)")
     p.add_argument("--object", default=None, help="fix the object: milk, bread, cereal or can (default: random)")
@@ -56,13 +60,22 @@ def main(args: argparse.Namespace) -> int:
     perturb = tuple(str(p) for p in parse_perturbs(args.perturb))  # a bad value is a ValueError with the valid forms
     reach_ck = _option_checkpoint("reach", args.reach_checkpoint, args.scripted)
     place_ck = _option_checkpoint("place", args.place_checkpoint, args.scripted)
-    print(f"options: reach={reach_ck or 'scripted'}, place={place_ck or 'scripted'}")
+    from hrl.defaults import resolve_recovery
+
+    recovery_ck = None if reach_ck is None and args.reach_recovery_checkpoint is None else resolve_recovery(
+        args.reach_recovery_checkpoint, args.reach_checkpoint, args.scripted)
+    if recovery_ck is not None and reach_ck is None:
+        raise UserError("--reach-recovery-checkpoint needs a trained reach (not --scripted)")
+    print(f"options: reach={reach_ck or 'scripted'}"
+          + (f" (away from home: {recovery_ck})" if recovery_ck is not None else "")
+          + f", place={place_ck or 'scripted'}")
 
     cfg = TrainManagerConfig(
         iterations=args.iterations, num_envs=args.num_envs, num_steps_per_env=args.steps_per_env, seed=args.seed,
         run_dir=args.run_dir, resume=args.resume, object=args.object, perturb=perturb,
         reach_checkpoint=None if reach_ck is None else str(reach_ck),
         place_checkpoint=None if place_ck is None else str(place_ck),
+        reach_recovery_checkpoint=None if recovery_ck is None else str(recovery_ck),
         env=ManagerEnvConfig(max_decisions=args.max_decisions, mask_invalid=args.mask_invalid),
         num_mini_batches=min(4, args.num_envs * args.steps_per_env),
     )
@@ -72,7 +85,9 @@ def main(args: argparse.Namespace) -> int:
     print(f"training episodes placed (last 100, stochastic policy): {placed}")
     print(f"checkpoint: {res.checkpoint}")
     same = " ".join(
-        [f"--reach-checkpoint {reach_ck}" if reach_ck else "", f"--place-checkpoint {place_ck}" if place_ck else "",
+        [f"--reach-checkpoint {reach_ck}" if reach_ck else "",
+         f"--reach-recovery-checkpoint {args.reach_recovery_checkpoint}" if args.reach_recovery_checkpoint else "",
+         f"--place-checkpoint {place_ck}" if place_ck else "",
          "--scripted" if reach_ck is None and place_ck is None else ""]
     ).strip()
     print(f"evaluate:   hrl run --manager learned --manager-checkpoint {res.checkpoint} {same}".rstrip())

@@ -66,6 +66,9 @@ class TrainManagerConfig:
     """Trained reach policy (`hrl train-option reach`); None: the scripted reacher."""
     place_checkpoint: Optional[str] = None
     """Trained place policy (`hrl train-option place`); None: the scripted placer."""
+    reach_recovery_checkpoint: Optional[str] = None
+    """Reach policy for a reach that starts away from home (`options.ByStartPose`, as `hrl run` runs
+    it by default); None: `reach_checkpoint` for every reach. Needs a trained `reach_checkpoint`."""
     env: ManagerEnvConfig = field(default_factory=ManagerEnvConfig)
 
     # PPO (rsl-rl's names)
@@ -92,6 +95,9 @@ class TrainManagerConfig:
     """Show a progress bar on a terminal (a line every tenth of the run otherwise)."""
 
     def __post_init__(self) -> None:
+        if self.reach_recovery_checkpoint is not None and self.reach_checkpoint is None:
+            raise ValueError("reach_recovery_checkpoint needs a trained reach_checkpoint (the scripted reacher "
+                             "runs every reach)")
         if self.iterations < 1:
             raise ValueError(f"iterations must be at least 1, got {self.iterations}")
         if self.num_envs < 1:
@@ -163,7 +169,8 @@ def rsl_rl_config(cfg: TrainManagerConfig, num_options: int) -> dict[str, Any]:
 
 def real_copy_factory(cfg: TrainManagerConfig) -> CopyFactory:
     """Copies over robosuite pick_place with reach, grasp, place, release (`hrl.defaults.load_options`): the
-    checkpoints of `cfg.reach_checkpoint` / `cfg.place_checkpoint`, scripted where None."""
+    checkpoints of `cfg.reach_checkpoint` / `cfg.place_checkpoint`, scripted where None, and
+    `cfg.reach_recovery_checkpoint` for reaches away from home."""
 
     def make(i: int) -> tuple[Any, Sequence[Option]]:
         import envs
@@ -171,7 +178,8 @@ def real_copy_factory(cfg: TrainManagerConfig) -> CopyFactory:
         from hrl.perturb import apply_perturbations, parse_perturbs
 
         env = envs.make("pick_place", seed=cfg.seed + i, object=cfg.object)
-        options = load_options(*(None if c is None else Path(c) for c in (cfg.reach_checkpoint, cfg.place_checkpoint)))
+        options = load_options(*(None if c is None else Path(c) for c in
+                                 (cfg.reach_checkpoint, cfg.place_checkpoint, cfg.reach_recovery_checkpoint)))
         return apply_perturbations(env, options, parse_perturbs(cfg.perturb), seed=cfg.seed + i)
 
     return make
