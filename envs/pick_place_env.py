@@ -148,6 +148,11 @@ class PickPlaceEnv(gym.Env):
         rot = self.data.xmat[self._obj_body].reshape(3, 3)
         return objs.grasp_point(self.object_name, self.data.xpos[self._obj_body], rot)
 
+    def reach_radius(self) -> float:
+        """Horizontal distance (m) of P_pick from the robot base's vertical axis. Beyond about 0.70 m
+        (a bin's far walls) the Panda, gripper pointing down, is near full stretch at the bin floor."""
+        return float(np.linalg.norm(self.p_pick()[:2] - self._base_xy))
+
     def object_yaw(self) -> float:
         """The object's rotation about world z (rad): its local x axis on the horizontal plane."""
         x = self.data.xmat[self._obj_body].reshape(3, 3)[:, 0]

@@ -214,3 +214,11 @@ def test_train_manager_copies_run_the_recovery_reach_away_from_home(tmp_path):
         env.close()
     with pytest.raises(ValueError, match="needs a trained reach_checkpoint"):
         TrainManagerConfig(run_dir=str(tmp_path), reach_recovery_checkpoint=str(SHIPPED["reach_recovery"]))
+
+
+def test_reach_radius_is_the_grasp_points_distance_from_the_base_axis(reach_can):
+    reach_can.reset(seed=5)
+    base = reach_can.data.xpos[reach_can.model.body(reach_can.robosuite.robots[0].robot_model.root_body).id]
+    want = np.linalg.norm(reach_can.p_pick()[:2] - base[:2])
+    assert reach_can.reach_radius() == pytest.approx(want)
+    assert 0.3 < reach_can.reach_radius() < 0.75  # a start in the left bin is within the top-down reach
