@@ -30,6 +30,25 @@ def test_after_drop_starts_with_the_object_leaving_a_lifted_hand(drop_env, reach
     np.testing.assert_array_equal(obs, again)  # the reset seed fixes the start state
 
 
+def test_after_drop_can_start_from_a_trained_first_reach(drop_env):
+    """With a reach checkpoint the grasp before the drop is that policy's, not the scripted reacher's."""
+    from hrl.defaults import SHIPPED
+    from hrl.train.config import TrainConfig
+
+    if not SHIPPED["reach"].is_file():
+        pytest.skip("needs the shipped reach")
+    env = envs.make("reach", seed=0, object="can", start_state=AfterDrop(1.0, reach_checkpoint=str(SHIPPED["reach"])))
+    try:
+        obs, info = env.reset(seed=3)
+        assert not info["object_held"] and np.linalg.norm(obs[:3] - env.p_pick()) >= 0.05
+        assert settle_outcome(env) == "upright"
+        assert not np.array_equal(obs, drop_env.reset(seed=3)[0])  # another reach, another grasp, another drop
+    finally:
+        env.close()
+    with pytest.raises(ValueError, match="needs after_drop > 0"):
+        TrainConfig(option="reach", reach_checkpoint=str(SHIPPED["reach"]))
+
+
 def test_after_drop_zero_is_the_start_from_home(reach_can):
     env = envs.make("reach", seed=0, object="can", start_state=AfterDrop(0.0))
     try:

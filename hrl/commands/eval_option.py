@@ -25,7 +25,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--episodes", type=int, default=100, help="number of episodes (default 100)")
     p.add_argument("--seed", type=int, default=0, help="seed of the first episode (default 0)")
     p.add_argument("--reach-checkpoint", default=None, metavar="PATH",
-                   help="place: reach policy producing the start states (default: scripted reacher)")
+                   help="place: reach policy producing the start states; reach with --after-drop: the first reach "
+                        "before the grasp and the drop, as `hrl run` makes it with the shipped reach (default: "
+                        "scripted reacher)")
     p.add_argument("--after-drop", type=float, default=0.0, metavar="P",
                    help="reach: start this fraction of the episodes where a drop during place leaves the arm and "
                         "the object (the re-reach of `hrl run --perturb drop`; 1 = all; default 0: from home)")

@@ -24,7 +24,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--config", default=None, metavar="FILE",
                    help='JSON with {"train": {...TrainConfig...}, "sac": {...SACConfig...}} overrides')
     p.add_argument("--reach-checkpoint", default=None, metavar="PATH",
-                   help="place: trained reach policy that produces the start states (default: scripted reacher)")
+                   help="place: trained reach policy that produces the start states; reach with after_drop: the "
+                        "first reach before the grasp and the drop (default: scripted reacher)")
     p.add_argument("--without-object", action="store_true",
                    help="place: the paper's variant, train from the reached state without grasping the object")
     p.add_argument("--success-bonus", type=float, default=None,

@@ -51,7 +51,9 @@ class TrainConfig:
     object: Optional[str] = None
     """Fix the object (milk, bread, cereal, can); None draws one per episode as the paper does."""
     reach_checkpoint: Optional[str] = None
-    """place only: the trained reach policy that produces start states (Algorithm 1); None uses the scripted reacher."""
+    """place: the trained reach policy that produces start states (Algorithm 1); reach with after_drop > 0:
+    the one whose first reach precedes the grasp and the drop (`hrl run` starts with the shipped reach,
+    so its drops leave other states than the scripted reacher's grasps). None uses the scripted reacher."""
     place_with_object: bool = True
     """place only: train while holding the object (the test condition); False is the paper's variant."""
     demo_steps: int = 0
@@ -78,6 +80,8 @@ class TrainConfig:
         check_yaw_shape(self.yaw_shape)
         if not 0.0 <= self.after_drop <= 1.0:
             raise ValueError(f"after_drop must be a probability in [0, 1], got {self.after_drop}")
+        if self.option == "reach" and self.reach_checkpoint and not self.after_drop:
+            raise ValueError("reach_checkpoint for the reach option is the first reach before a drop: it needs after_drop > 0")
         if self.option != "reach" and (self.after_drop or self.place_checkpoint):
             raise ValueError("after_drop and place_checkpoint are reach settings (where a re-reach starts)")
         if min(self.steps, self.checkpoint_every, self.keep_checkpoints, self.num_envs) < 1:

@@ -31,20 +31,23 @@ class ReachThenGrasp:
 class AfterDrop:
     """Reach-task start states: with probability `p`, the state a drop during place leaves.
 
-    That is where a manager's second reach starts under `hrl run --perturb drop:P`: the scripted
-    reach and grasp, then the place policy (`place_checkpoint`, or the scripted place) carries the
-    object with its gripper forced open from a step drawn from `hrl.perturb.DROP_STEPS`, and the
-    episode starts as the object leaves the hand: the arm lifted away from home, the object still
+    That is where a manager's second reach starts under `hrl run --perturb drop:P`: the reach
+    (`reach_checkpoint`, or the scripted reacher) and the grasp, then the place policy
+    (`place_checkpoint`, or the scripted place) carries the object with its gripper forced open
+    from a step drawn from `hrl.perturb.DROP_STEPS`, and the episode starts as the object leaves the
+    hand: the arm lifted away from home, the object still
     falling. Kept only where the object would come to rest upright outside its target bin
     (`envs.start_states.settle_outcome`): one toppled or off the table cannot be picked by a top-down
     grasp, and one that lands in its bin needs no reach. Otherwise (probability 1 - p) the usual
     start from home. Draws from the env's `np_random`, so a reset seed fixes the start state.
     """
 
-    def __init__(self, p: float, place_checkpoint: Optional[str] = None, drops_per_grasp: int = 4) -> None:
+    def __init__(self, p: float, place_checkpoint: Optional[str] = None, drops_per_grasp: int = 4,
+                 reach_checkpoint: Optional[str] = None) -> None:
         if not 0.0 <= p <= 1.0:
             raise ValueError(f"after_drop must be a probability in [0, 1], got {p}")
         self.p, self.place_checkpoint = float(p), place_checkpoint
+        self.first_reach = ReachThenGrasp(reach_checkpoint)
         #: Drop steps tried from one grasp (the state restored between tries) before a new reset:
         #: about two drops in three leave the object toppled, off the table or in its bin.
         self.drops_per_grasp = drops_per_grasp
@@ -62,13 +65,13 @@ class AfterDrop:
         return self._policy
 
     def __call__(self, env: Any) -> bool:
-        from envs.start_states import drop_during_place, scripted_reach_grasp, settle_outcome
+        from envs.start_states import drop_during_place, settle_outcome
         from hrl.perturb import DROP_STEPS
 
         rng = env.np_random
         if rng.random() >= self.p:
             return True
-        if not scripted_reach_grasp(env):
+        if not self.first_reach(env):
             return False
         grasped = env.snapshot()
         for k in range(self.drops_per_grasp):

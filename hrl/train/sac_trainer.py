@@ -34,7 +34,7 @@ def option_env_kwargs(cfg: TrainConfig) -> dict[str, Any]:
     if cfg.option == "reach" and cfg.align_weight:
         kw["align_weight"] = cfg.align_weight
     if cfg.option == "reach" and cfg.after_drop > 0:
-        kw["start_state"] = AfterDrop(cfg.after_drop, cfg.place_checkpoint)
+        kw["start_state"] = AfterDrop(cfg.after_drop, cfg.place_checkpoint, reach_checkpoint=cfg.reach_checkpoint)
     if cfg.option == "place":
         kw.update(start_state=ReachThenGrasp(cfg.reach_checkpoint, grasp=cfg.place_with_object),
                   require_held=cfg.place_with_object)
