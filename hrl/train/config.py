@@ -81,7 +81,8 @@ class TrainConfig:
         if not 0.0 <= self.after_drop <= 1.0:
             raise ValueError(f"after_drop must be a probability in [0, 1], got {self.after_drop}")
         if self.option == "reach" and self.reach_checkpoint and not self.after_drop:
-            raise ValueError("reach_checkpoint for the reach option is the first reach before a drop: it needs after_drop > 0")
+            raise ValueError("reach_checkpoint for the reach option is the first reach before a drop: "
+                             "it needs after_drop > 0")
         if self.option != "reach" and (self.after_drop or self.place_checkpoint):
             raise ValueError("after_drop and place_checkpoint are reach settings (where a re-reach starts)")
         if min(self.steps, self.checkpoint_every, self.keep_checkpoints, self.num_envs) < 1:

@@ -35,11 +35,11 @@ class AfterDrop:
     (`reach_checkpoint`, or the scripted reacher) and the grasp, then the place policy
     (`place_checkpoint`, or the scripted place) carries the object with its gripper forced open
     from a step drawn from `hrl.perturb.DROP_STEPS`, and the episode starts as the object leaves the
-    hand: the arm lifted away from home, the object still
-    falling. Kept only where the object would come to rest upright outside its target bin
-    (`envs.start_states.settle_outcome`): one toppled or off the table cannot be picked by a top-down
-    grasp, and one that lands in its bin needs no reach. Otherwise (probability 1 - p) the usual
-    start from home. Draws from the env's `np_random`, so a reset seed fixes the start state.
+    hand: the arm lifted away from home, the object still falling. Kept only where the object would
+    come to rest upright outside its target bin (`envs.start_states.settle_outcome`): one toppled or
+    off the table cannot be picked by a top-down grasp, and one that lands in its bin needs no reach.
+    Otherwise (probability 1 - p) the usual start from home. Draws from the env's `np_random`, so a
+    reset seed fixes the start state.
     """
 
     def __init__(self, p: float, place_checkpoint: Optional[str] = None, drops_per_grasp: int = 4,
