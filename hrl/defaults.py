@@ -44,10 +44,13 @@ def resolve_checkpoint(option: str, given: Optional[str], scripted: bool) -> Opt
 def resolve_recovery(given: Optional[str], reach_given: Optional[str], scripted: bool) -> Optional[Path]:
     """The reach policy for re-reaches that start away from home (`options.ByStartPose`), or None (the
     reach policy for every reach): the given one ('none' for None), else the shipped one unless
-    the reach is scripted or given (a reach of one's own runs every reach)."""
+    the reach is scripted or given (a reach of one's own runs every reach). A recovery reach given
+    with a scripted reach is a ValueError: it would never run."""
     if given is not None:
         if given == "none":
             return None
+        if scripted:
+            raise ValueError("--reach-recovery-checkpoint needs a trained reach (not --scripted)")
         p = Path(given)
         if not p.is_file():
             raise FileNotFoundError(f"--reach-recovery-checkpoint {given} does not exist")

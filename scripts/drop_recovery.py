@@ -51,14 +51,14 @@ def main(episodes: int, seed0: int, p: float, out: str) -> None:
                          "end_radius": round(env.unwrapped.reach_radius(), 3),
                          "options": [f"{r.option}:{r.reason.value}:{r.steps}" for r in res.options]})
             bar.update(1)
-    by = collections.defaultdict(lambda: [0, 0])  # settle outcome -> [episodes, placed]
+    episodes_by, placed_by = collections.Counter(), collections.Counter()  # keyed by the settle outcome
     for r in rows:
-        by[r["settle"] or "no drop"][0] += 1
-        by[r["settle"] or "no drop"][1] += int(r["placed"])
+        episodes_by[r["settle"] or "no drop"] += 1
+        placed_by[r["settle"] or "no drop"] += int(r["placed"])
     missed = [r for r in rows if r["settle"] == "upright" and not r["placed"]]
     summary = {"episodes": episodes, "seed": seed0, "perturb": f"drop:{p}",
                "placed": sum(r["placed"] for r in rows) / episodes,
-               "by_settle": {k: {"episodes": n, "placed": k_placed} for k, (n, k_placed) in sorted(by.items())},
+               "by_settle": {k: {"episodes": episodes_by[k], "placed": placed_by[k]} for k in sorted(episodes_by)},
                "upright_missed_beyond_0.70m": sum(r["end_radius"] > 0.70 for r in missed),
                "upright_missed": len(missed), "rows": rows}
     print(json.dumps({k: v for k, v in summary.items() if k != "rows"}, indent=1))

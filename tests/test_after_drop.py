@@ -209,6 +209,8 @@ def test_recovery_reach_is_the_shipped_default_unless_a_reach_is_given(tmp_path)
         assert resolve_recovery(None, None, scripted=False) == SHIPPED["reach_recovery"]
     with pytest.raises(FileNotFoundError, match="does not exist"):
         resolve_recovery(str(tmp_path / "missing.pt"), None, scripted=False)
+    with pytest.raises(ValueError, match="needs a trained reach"):  # it would never run
+        resolve_recovery(str(tmp_path / "missing.pt"), None, scripted=True)
 
 
 def test_train_manager_copies_run_the_recovery_reach_away_from_home(tmp_path):

@@ -74,8 +74,6 @@ def main(args: argparse.Namespace) -> int:
     from hrl.defaults import resolve_recovery, shown
 
     recovery_ck = resolve_recovery(args.reach_recovery_checkpoint, args.reach_checkpoint, args.scripted)
-    if recovery_ck is not None and reach_ck is None:
-        raise UserError("--reach-recovery-checkpoint needs a trained reach (not --scripted)")
     print(f"options: reach={shown(reach_ck)}"
           + (f" (away from home: {shown(recovery_ck)})" if recovery_ck is not None else "")
           + f", place={shown(place_ck)}"

@@ -62,10 +62,8 @@ def main(args: argparse.Namespace) -> int:
     place_ck = _option_checkpoint("place", args.place_checkpoint, args.scripted)
     from hrl.defaults import resolve_recovery
 
-    recovery_ck = None if reach_ck is None and args.reach_recovery_checkpoint is None else resolve_recovery(
-        args.reach_recovery_checkpoint, args.reach_checkpoint, args.scripted)
-    if recovery_ck is not None and reach_ck is None:
-        raise UserError("--reach-recovery-checkpoint needs a trained reach (not --scripted)")
+    # a reach that fell back to the scripted reacher (none shipped) counts as scripted here
+    recovery_ck = resolve_recovery(args.reach_recovery_checkpoint, args.reach_checkpoint, reach_ck is None)
     print(f"options: reach={reach_ck or 'scripted'}"
           + (f" (away from home: {recovery_ck})" if recovery_ck is not None else "")
           + f", place={place_ck or 'scripted'}")
