@@ -37,6 +37,10 @@ class EpisodeResult:
         """Number of option starts after the first."""
         return max(len(self.options) - 1, 0)
 
+    def option_sequence(self) -> list[str]:
+        """The options run, in order, as `option:reason:steps` (e.g. "reach:success:42")."""
+        return [f"{r.option}:{r.reason.value}:{r.steps}" for r in self.options]
+
     def timeline(self) -> list[tuple[str, int, int, str]]:
         """(option, first step, last step, reason) per option run."""
         out, t = [], 0

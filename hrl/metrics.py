@@ -55,7 +55,7 @@ def failures(results: Sequence[EpisodeResult]) -> list[dict[str, Any]]:
     horizon, `envs.pick_place_env.PICK_PLACE_HORIZON`, when time ran out), and the options run as
     `option:reason:steps` in order."""
     return [{"seed": r.seed, "object": r.object, "end_state": r.end_state, "steps": r.steps,
-             "options": [f"{o.option}:{o.reason.value}:{o.steps}" for o in r.options]}
+             "options": r.option_sequence()}
             for r in results if not r.object_placed]
 
 

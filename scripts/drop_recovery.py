@@ -49,7 +49,7 @@ def main(episodes: int, seed0: int, p: float, out: str) -> None:
             rows.append({"seed": seed0 + i, "object": res.object, "settle": at_drop.get("settle"),
                          "placed": res.object_placed, "end_state": res.end_state,
                          "end_radius": round(env.unwrapped.reach_radius(), 3),
-                         "options": [f"{r.option}:{r.reason.value}:{r.steps}" for r in res.options]})
+                         "options": res.option_sequence()})
             bar.update(1)
     episodes_by, placed_by = collections.Counter(), collections.Counter()  # keyed by the settle outcome
     for r in rows:
