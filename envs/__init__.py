@@ -11,13 +11,14 @@ _prepare()  # before anything imports mujoco or robosuite: the GL backend and a 
 
 from envs.layout import ACT_DIM, OBS_DIM, OBS_LAYOUT  # noqa: E402
 from envs.objects import GRASP, OBJECTS, RELEASE_HEIGHT
-from envs.pick_place_env import TASKS, PickPlaceEnv
+from envs.pick_place_env import PickPlaceEnv
+from envs.tasks import TASKS, Task, get_task, register_task
 from envs.scene import CONTROL_FREQ, HORIZON, TORQUE_SCALE
 from hrl.errors import UserError
 
 __all__ = [
     "ACT_DIM", "CONTROL_FREQ", "GRASP", "HORIZON", "OBJECTS", "OBS_DIM", "OBS_LAYOUT",
-    "PickPlaceEnv", "RELEASE_HEIGHT", "TASKS", "TORQUE_SCALE", "make", "make_vec", "validate",
+    "PickPlaceEnv", "RELEASE_HEIGHT", "TASKS", "TORQUE_SCALE", "Task", "get_task", "register_task", "make", "make_vec", "validate",
 ]
 
 
@@ -48,6 +49,9 @@ def validate(task: str, object: Optional[str], overrides: dict[str, Any]) -> Non
     """Raise ValueError for an unknown task, object or override, naming the valid choices."""
     if task not in TASKS:
         raise UserError(f"unknown task {task!r}; choose one of {', '.join(TASKS)}")
+    if object is not None and TASKS[task].multi_object:
+        raise UserError(f"the {task} task has all its objects in the scene ({', '.join(TASKS[task].objects)}); "
+                        "--object fixes the object of a single-object task")
     if object is not None and object not in OBJECTS:
         raise UserError(f"unknown object {object!r}; choose one of {', '.join(OBJECTS)} (or None for random)")
     bad = sorted(set(overrides) - set(_OVERRIDES))
@@ -56,10 +60,11 @@ def validate(task: str, object: Optional[str], overrides: dict[str, Any]) -> Non
 
 
 def make(task: str, *, seed: Optional[int] = None, object: Optional[str] = None, **overrides: Any) -> PickPlaceEnv:
-    """Build the `task` environment ("pick_place", "reach" or "place").
+    """Build the environment of task `task`, looked up in `envs.tasks.TASKS` ("pick_place", "reach", "place",
+    "sort", "sort_can_bread", "sort_cereal_milk", or one added with `envs.tasks.register_task`).
 
     Args:
-        task: which task; see `PickPlaceEnv`.
+        task: which task; see `PickPlaceEnv` and `envs.tasks`.
         seed: seeds robosuite's generator (object choice, pose, robot noise).
         object: fix the object ("milk", "bread", "cereal", "can"); None draws one per episode.
         **overrides: any of `PickPlaceEnv`'s keyword options (horizon, torque_scale, start_state, ...).

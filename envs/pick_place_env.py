@@ -11,16 +11,13 @@ import numpy as np
 from envs import objects as objs
 from envs.predicates import place_done, reach_done
 from envs.layout import ACT_DIM, OBS_DIM, OBS_LAYOUT, P_EE, P_PICK
-from envs.rewards import (PLACE_WEIGHTS, REACH_WEIGHTS, align_term, check_yaw_shape, energy_forces, reward_terms,
+from envs.rewards import (REACH_WEIGHTS, align_term, check_yaw_shape, energy_forces, reward_terms,
                           yaw_term)
 from envs.fast import FastStepper, fast_reset
-from envs.scene import HORIZON, TORQUE_SCALE, make_pick_place, reseed
+from envs.scene import TORQUE_SCALE, make_pick_place, reseed
 from envs.scripted import ArmRefs, hand_yaw, yaw_error
+from envs.tasks import PICK_PLACE_HORIZON, TASKS, Task, get_task  # noqa: F401  (re-exported)
 from hrl.errors import UserError
-
-TASKS: tuple[str, ...] = ("pick_place", "reach", "place")
-#: Horizon of the full task: reach (300) + grasp (30) + place (300) + release (40), rounded up.
-PICK_PLACE_HORIZON: int = 700
 
 #: The object counts as out of the hand once its grasp point is this far from the grip site (m).
 DROP_DISTANCE: float = 0.05
@@ -47,23 +44,28 @@ TOPPLE_DEG: float = 45.0
 
 
 class PickPlaceEnv(gym.Env):
-    """robosuite PickPlace with the Panda under joint-torque control, one object at a time.
+    """robosuite PickPlace with the Panda under joint-torque control; one object, or several (`select`).
 
     Observation: float32 (52,), laid out by `envs.OBS_LAYOUT` (Eq. 9).
     Action: float32 (8,) in [-1, 1] (Eq. 10-11): seven arm torques in units of `TORQUE_SCALE` Nm,
     then the gripper (+ closes, - opens).
     Reward: sum of `info["reward_terms"]` (Eq. 12-18), measured after the step.
 
-    Tasks: `reach` (goal P_pick, terminates on Eq. 20), `place` (starts where reach and grasp
-    left off, goal P_place, terminates on Eq. 21), `pick_place` (goal P_pick until the object is
-    held, then P_place; terminates when robosuite's success check holds). The horizon is truncation.
+    Tasks (`envs.tasks`, looked up by name): `reach` (goal P_pick, terminates on Eq. 20), `place`
+    (starts where reach and grasp left off, goal P_place, terminates on Eq. 21), `pick_place` (goal
+    P_pick until the object is held, then P_place; terminates when robosuite's success check holds),
+    `sort` and its two-object variants (every object of the task in the left bin at once; the
+    observation shows the selected object's slots, `select`; terminates when all are in their bins).
+    The horizon is truncation.
+
+    The interface options and managers use is `envs.protocol.OptionEnv`.
     """
 
     metadata = {"render_modes": []}
 
     def __init__(
         self,
-        task: str,
+        task: "str | Task",
         *,
         seed: Optional[int] = None,
         object: Optional[str] = None,
@@ -77,11 +79,16 @@ class PickPlaceEnv(gym.Env):
         yaw_shape: str = "sin2",
         align_weight: float = 0.0,
     ) -> None:
-        self.task = task
+        #: The task, as data (`envs.tasks.Task`).
+        self.task_spec: Task = task if isinstance(task, Task) else get_task(task)
+        self.task = self.task_spec.name
+        if self.task_spec.multi_object and object is not None:
+            raise UserError(f"the {self.task} task has its objects ({', '.join(self.task_spec.objects)}); "
+                            "`object` fixes the object of a single-object task")
         self.fixed_object = object
         #: Episode length in control steps: 300 for reach and place (section 6); pick_place chains
-        #: reach, grasp, place and release, so it gets PICK_PLACE_HORIZON.
-        self.horizon = horizon if horizon is not None else (PICK_PLACE_HORIZON if task == "pick_place" else HORIZON)
+        #: reach, grasp, place and release, so it gets PICK_PLACE_HORIZON (`envs.tasks`).
+        self.horizon = horizon if horizon is not None else self.task_spec.horizon
         self.torque_scale = torque_scale
         self.require_held = require_held
         if yaw_weight < 0:
@@ -100,7 +107,7 @@ class PickPlaceEnv(gym.Env):
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(OBS_DIM,), dtype=np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(ACT_DIM,), dtype=np.float32)
         #: The robosuite environment underneath; its `.sim` has the MuJoCo state.
-        self.robosuite = make_pick_place(object, seed, torque_scale)
+        self.robosuite = make_pick_place(object, seed, torque_scale, all_objects=self.task_spec.multi_object)
         #: The fast stepping path (`envs.fast`): the same trajectory as robosuite's step and soft
         #: reset, bit for bit, at about 3.7x the speed. fast=False steps through robosuite itself.
         self.fast = fast
@@ -111,6 +118,9 @@ class PickPlaceEnv(gym.Env):
         self._needs_reset = True
         self._object_rng = np.random.default_rng(None if seed is None else [seed, 7])
         self._setup_refs()
+        #: robosuite object index (its object_id and target bin) of each object of a multi-object task.
+        self._task_ids: tuple[int, ...] = tuple(objs.OBJECTS.index(o) for o in (self.task_spec.objects or ()))
+        self._active: int = self._task_ids[0] if self._task_ids else 0
 
     # ------------------------------------------------------------------ references
     def _setup_refs(self) -> None:
@@ -135,13 +145,63 @@ class PickPlaceEnv(gym.Env):
 
     def _setup_object(self) -> None:
         rs = self.robosuite
-        self.object_name: str = objs.OBJECTS[rs.object_id]
-        self.target_bin: int = int(rs.object_id)
-        self._obj_body = rs.obj_body_id[rs.objects[rs.object_id].name]
-        self._obj_model = rs.objects[rs.object_id]
-        centre = rs.target_bin_placements[rs.object_id][:2]
+        i = self._active if self.task_spec.multi_object else int(rs.object_id)
+        self.object_name: str = objs.OBJECTS[i]
+        self.target_bin: int = i
+        self._obj_body = rs.obj_body_id[rs.objects[i].name]
+        self._obj_model = rs.objects[i]
+        centre = rs.target_bin_placements[i][:2]
         quarter = np.asarray(rs.bin_size[:2], dtype=np.float64) / 4
         self.p_place = objs.release_point(centre - quarter, centre + quarter, self._base_xy, self._bin_base_z)
+
+    # ------------------------------------------------------------------ objects
+    @property
+    def objects(self) -> tuple[str, ...]:
+        """The objects of this episode: the task's, or the one drawn for a single-object task."""
+        return self.task_spec.objects if self.task_spec.multi_object else (self.object_name,)
+
+    def select(self, name: str) -> None:
+        """Make `name` the selected object: its grasp point, pose and release point fill the Eq. 9 slots
+        (s_pick, s_pick_rel, p_place, p_place_rel), and the goal, the grasp check and Eq. 20/21 refer to it.
+        The observation and info of the current state are refreshed (`last_obs`, `last_info`)."""
+        if name not in self.objects:
+            raise UserError(f"object {name!r} is not in the {self.task} task; its objects: {', '.join(self.objects)}")
+        if self.task_spec.multi_object:
+            self._active = objs.OBJECTS.index(name)
+            self._setup_object()
+        if not self._needs_reset:
+            obs = self.observe()
+            self.last_obs, self.last_info = obs, self._info(obs, self.object_held())
+
+    def object_index(self, name: str) -> int:
+        """robosuite's index of object `name` (its object_id and target bin)."""
+        return objs.OBJECTS.index(name)
+
+    def placed_objects(self) -> dict[str, bool]:
+        """robosuite's own per-object check (`_check_success` fills `objects_in_bins`): each object of this
+        episode in its bin, with the gripper away from it."""
+        rs = self.robosuite
+        rs._check_success()
+        return {o: bool(rs.objects_in_bins[objs.OBJECTS.index(o)]) for o in self.objects}
+
+    def all_placed(self) -> bool:
+        """Every object of the task in its bin: robosuite's `_check_success()` itself for the four-object task,
+        its per-object check over the task's objects otherwise (the others are out of the scene)."""
+        if self.task_spec.multi_object and len(self.objects) == len(objs.OBJECTS):
+            return bool(self.robosuite._check_success())
+        return all(self.placed_objects().values())
+
+    def held_objects(self) -> dict[str, bool]:
+        """robosuite's grasp check for each object of this episode."""
+        rs = self.robosuite
+        g = rs.robots[0].gripper["right"]
+        return {o: bool(rs._check_grasp(gripper=g, object_geoms=rs.objects[objs.OBJECTS.index(o)]))
+                for o in self.objects}
+
+    def object_pose(self, name: str) -> np.ndarray:
+        """(7,) object `name`'s body position (m) and orientation quaternion (x, y, z, w)."""
+        b = self.robosuite.obj_body_id[self.robosuite.objects[objs.OBJECTS.index(name)].name]
+        return np.concatenate([self.data.xpos[b], _xyzw(self.data.xquat[b])])
 
     # ------------------------------------------------------------------ state
     def p_pick(self) -> np.ndarray:
@@ -215,7 +275,10 @@ class PickPlaceEnv(gym.Env):
         return bool(rs._check_grasp(gripper=rs.robots[0].gripper["right"], object_geoms=self._obj_model))
 
     def object_placed(self) -> bool:
-        """robosuite's success check: the object is inside its target bin and the gripper is away from it."""
+        """robosuite's success check: the (selected) object is inside its target bin and the gripper is away
+        from it."""
+        if self.task_spec.multi_object:
+            return self.placed_objects()[self.object_name]
         return bool(self.robosuite._check_success())
 
     def object_state(self) -> str:
@@ -241,9 +304,7 @@ class PickPlaceEnv(gym.Env):
 
     def goal(self, held: bool) -> tuple[np.ndarray, Any]:
         """Eq. 16-17: the goal position and weights for this task (pick_place switches once held)."""
-        if self.task == "place" or (self.task == "pick_place" and held):
-            return self.p_place, PLACE_WEIGHTS
-        return self.p_pick(), REACH_WEIGHTS
+        return self.task_spec.goal(self, held)
 
     # ------------------------------------------------------------------ stepping
     def check_action(self, action: Any) -> np.ndarray:
@@ -281,6 +342,20 @@ class PickPlaceEnv(gym.Env):
 
     def _info(self, obs: np.ndarray, held: bool) -> dict[str, Any]:
         p_ee, p_pick = obs[P_EE], obs[P_PICK]
+        if self.task_spec.multi_object:
+            placed = self.placed_objects()
+            return {
+                "object": self.object_name,
+                "target_bin": self.target_bin,
+                "object_held": held,
+                "object_placed": placed[self.object_name],
+                "reach_eq20": reach_done(p_ee, p_pick),
+                "place_eq21": place_done(p_ee, self.p_place),
+                "object_in_hand": bool(np.linalg.norm(p_ee - p_pick) < DROP_DISTANCE),
+                "objects_placed": placed,
+                "all_placed": all(placed.values()),
+                "any_held": any(self.held_objects().values()),
+            }
         return {
             "object": self.object_name,
             "target_bin": self.target_bin,
@@ -312,12 +387,7 @@ class PickPlaceEnv(gym.Env):
                 terms["r_align"] = align_term(e, float(np.hypot(d[0], d[1])), float(d[2]), self.align_weight)
         info["reward_terms"] = terms
         info["dist_to_goal"] = float(np.linalg.norm(d))
-        if self.task == "reach":
-            terminated = info["reach_eq20"]
-        elif self.task == "place":
-            terminated = info["place_eq21"]
-        else:
-            terminated = info["object_placed"]
+        terminated = self.task_spec.termination(self, info)
         truncated = (not terminated) and self._t >= self.horizon
         self._needs_reset = terminated or truncated
         self.last_obs, self.last_info = obs, info
@@ -328,28 +398,32 @@ class PickPlaceEnv(gym.Env):
         if seed is not None:
             reseed(self.robosuite, seed)
             self._object_rng = np.random.default_rng([seed, 7])
-        produced = self.task == "place" or (self.task == "reach" and self._start_state is not None)
-        tries = self.max_start_tries if produced and (self.task == "reach" or self.require_held) else 1
+        held_start = self.task_spec.start == "held"
+        produced = held_start or self._start_state is not None
+        tries = self.max_start_tries if produced and (not held_start or self.require_held) else 1
         for _ in range(tries):
-            if self.fixed_object is None:
+            if self.fixed_object is None and not self.task_spec.multi_object:
                 self.robosuite.object_id = int(self._object_rng.integers(len(objs.OBJECTS)))
             if self._fast is not None:
                 fast_reset(self.robosuite)
             else:
                 self.robosuite.reset()
+            if self.task_spec.multi_object:
+                self._clear_other_objects()
+                self._active = self._task_ids[0]
             self._setup_object()
             self._mark_start()  # the home pose, for the producer's own reach
             if not produced:
                 break
             usable = self._produce_start_state()
-            if usable or (self.task == "place" and not self.require_held):
+            if usable or (held_start and not self.require_held):
                 break
         else:
-            if self.task == "reach":
-                raise RuntimeError(f"reach task: the start-state producer gave no usable start state in {tries} "
-                                   "tries; check its settings (see `hrl.train.producers`)")
+            if not held_start:
+                raise RuntimeError(f"{self.task} task: the start-state producer gave no usable start state in "
+                                   f"{tries} tries; check its settings (see `hrl.train.producers`)")
             raise RuntimeError(
-                f"place task: the start-state producer failed to grasp the object in {tries} tries; "
+                f"{self.task} task: the start-state producer failed to grasp the object in {tries} tries; "
                 "check the reach policy (or pass require_held=False to start without the object)"
             )
         self._t = 0
@@ -360,6 +434,14 @@ class PickPlaceEnv(gym.Env):
         #: The latest observation and info, for option runners that start mid-episode.
         self.last_obs, self.last_info = obs, info
         return obs, info
+
+    def _clear_other_objects(self) -> None:
+        """Move the objects that are not in the task out of the scene, as robosuite's single-object modes do."""
+        rs = self.robosuite
+        others = [rs.objects[i].name for i in range(len(objs.OBJECTS)) if i not in self._task_ids]
+        if others:
+            rs.clear_objects(others)
+            rs.sim.forward()
 
     def _mark_start(self) -> None:
         """Record the hand's closing-axis yaw (rad) and wrist angle (rad) where the reach starts, for `grasp_yaw`."""

@@ -53,8 +53,10 @@ def controller_config(torque_scale: float = TORQUE_SCALE) -> dict[str, Any]:
     return cfg
 
 
-def make_pick_place(obj: str | None, seed: int | None, torque_scale: float = TORQUE_SCALE) -> Any:
-    """robosuite PickPlace with one object, no rendering, soft resets.
+def make_pick_place(obj: str | None, seed: int | None, torque_scale: float = TORQUE_SCALE,
+                    all_objects: bool = False) -> Any:
+    """robosuite PickPlace with one object (or, with `all_objects`, all four: `single_object_mode=0`),
+    no rendering, soft resets.
 
     Always single-object mode 2: robosuite's mode 1 draws the object from a Python `set`, whose
     order depends on PYTHONHASHSEED, so the same seed gives different objects in different
@@ -77,8 +79,11 @@ def make_pick_place(obj: str | None, seed: int | None, torque_scale: float = TOR
         hard_reset=False,
         seed=seed,
     )
-    kwargs["single_object_mode"] = 2
-    kwargs["object_type"] = obj if obj is not None else "can"
+    if all_objects:
+        kwargs["single_object_mode"] = 0
+    else:
+        kwargs["single_object_mode"] = 2
+        kwargs["object_type"] = obj if obj is not None else "can"
     env = suite.make("PickPlace", **kwargs)
     _quiet_robosuite()
     return env

@@ -1,14 +1,14 @@
-"""The episode runner: a manager drives options over the pick_place env until it stops or time runs out."""
+"""The episode runner: a manager drives options over a task's env until it stops or time runs out."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Callable, Optional, Sequence
+from typing import Any, Callable, Mapping, Optional, Sequence
 
 import numpy as np
 
-from hrl.managers.base import Manager
-from options.base import Option, Reason
+from hrl.managers.base import Choice, Manager, choice, split_choice
+from options.base import Option
 from options.runner import OptionResult, StepHook, run_option
 
 #: Called when an option starts (option, step index in the episode) and ends (result, step index).
@@ -17,20 +17,33 @@ OptionHook = Callable[[str, Any, int], None]
 
 @dataclass
 class EpisodeResult:
-    """Outcome of one manager-driven episode."""
+    """Outcome of one manager-driven episode.
+
+    `flags` holds the per-episode flags the options report (`options.registry.Flag`: reach_eq20, grasp,
+    place_eq21, dropped for the built-in ones), each readable as an attribute too (`result.reach_eq20`).
+    """
 
     seed: Optional[int]
-    object: str
+    object: str  # the object (single-object tasks), or the task's objects joined by "+"
     target_bin: int
     options: list[OptionResult] = field(default_factory=list)
     steps: int = 0
     ret: float = 0.0
-    object_placed: bool = False  # strict success: robosuite's check, object in its bin
-    reach_eq20: bool = False  # the reach option ended in success (Eq. 20)
-    grasp: bool = False  # the grasp option ended in success (object held)
-    place_eq21: bool = False  # the place option ended in success (Eq. 21)
-    dropped: bool = False  # the object left the hand after a successful grasp, before release
+    object_placed: bool = False  # strict success: robosuite's check, object in its bin (every object, for sort)
     end_state: str = ""  # where the object lies at the end: envs.pick_place_env.OBJECT_STATES
+    flags: dict[str, bool] = field(default_factory=dict)
+    objects_placed: dict[str, bool] = field(default_factory=dict)  # multi-object tasks: robosuite's check per object
+    end_states: dict[str, str] = field(default_factory=dict)  # multi-object tasks: where each object lies at the end
+
+    def __getattr__(self, name: str) -> bool:
+        # only called for names that are not fields: a registered option's flag reads as False until it held
+        if name.startswith("_"):
+            raise AttributeError(name)
+        from options.registry import all_flags
+
+        if name in self.__dict__.get("flags", {}) or any(f.name == name for f in all_flags()):
+            return bool(self.__dict__.get("flags", {}).get(name, False))
+        raise AttributeError(f"EpisodeResult has no field or option flag {name!r}")
 
     @property
     def switches(self) -> int:
@@ -38,16 +51,59 @@ class EpisodeResult:
         return max(len(self.options) - 1, 0)
 
     def option_sequence(self) -> list[str]:
-        """The options run, in order, as `option:reason:steps` (e.g. "reach:success:42")."""
-        return [f"{r.option}:{r.reason.value}:{r.steps}" for r in self.options]
+        """The options run, in order, as `option:reason:steps` (e.g. "reach:success:42"; "reach@can:..."
+        where a multi-object manager chose the object)."""
+        return [f"{_shown(r)}:{r.reason.value}:{r.steps}" for r in self.options]
 
     def timeline(self) -> list[tuple[str, int, int, str]]:
         """(option, first step, last step, reason) per option run."""
         out, t = [], 0
         for r in self.options:
-            out.append((r.option, t + 1 if r.steps else t, t + r.steps, r.reason.value))
+            out.append((_shown(r), t + 1 if r.steps else t, t + r.steps, r.reason.value))
             t += r.steps
         return out
+
+
+def _shown(r: OptionResult) -> str:
+    return r.option if r.object is None else f"{r.option}@{r.object}"
+
+
+def choices(env: Any, options: Sequence[Option]) -> list[Choice]:
+    """What a manager may choose in `env`'s task: the option names, and in a multi-object task
+    "option:object" for every object-parameterized option and object."""
+    from options.registry import is_object_parameterized
+
+    base = env.unwrapped
+    multi = bool(getattr(getattr(base, "task_spec", None), "multi_object", False))
+    out: list[Choice] = []
+    for o in options:
+        if multi and is_object_parameterized(o.name):
+            out.extend(choice(o.name, obj) for obj in base.objects)
+        else:
+            out.append(o.name)
+    return out
+
+
+def available(env: Any, by_name: Mapping[str, Option], keys: Sequence[Choice], obs: np.ndarray,
+              info: Mapping[str, Any]) -> dict[Choice, bool]:
+    """choice -> whether its option's initiation set holds now (for "option:object", with that object selected).
+    The env's selected object is left as it was."""
+    out: dict[Choice, bool] = {}
+    base = env.unwrapped
+    views: dict[str, tuple[np.ndarray, Mapping[str, Any]]] = {}
+    current = getattr(base, "object_name", None)
+    for k in keys:
+        name, obj = split_choice(k)
+        if obj is None:
+            out[k] = bool(by_name[name].can_start(obs, info))
+            continue
+        if obj not in views:
+            base.select(obj)
+            views[obj] = (base.last_obs, base.last_info)
+        out[k] = bool(by_name[name].can_start(*views[obj]))
+    if views and current is not None:
+        base.select(current)
+    return out
 
 
 def run_episode(
@@ -59,21 +115,36 @@ def run_episode(
     on_option: Optional[OptionHook] = None,
     max_decisions: int = 16,
 ) -> EpisodeResult:
-    """Reset `env` (task pick_place) with `seed` and let `manager` run `options` until it stops."""
+    """Reset `env` (a pick_place or multi-object task) with `seed` and let `manager` run `options` until it stops."""
     obs, info = env.reset(seed=seed)
     base = env.unwrapped
-    res = EpisodeResult(seed=seed, object=info["object"], target_bin=info["target_bin"])
+    objects = tuple(getattr(base, "objects", (info["object"],)))
+    multi = len(objects) > 1 or bool(getattr(getattr(base, "task_spec", None), "multi_object", False))
+    res = EpisodeResult(seed=seed, object="+".join(objects) if multi else info["object"],
+                        target_bin=-1 if multi else info["target_bin"])
+    by_name = {o.name: o for o in options}
+    keys = choices(env, options)
+    bind = getattr(manager, "bind", None)
+    if bind is not None:
+        bind(env)
     manager.reset()
     for _ in range(max_decisions):
-        can = np.array([o.can_start(obs, info) for o in options], dtype=bool)
+        can = available(env, by_name, keys, obs, info)
         k = manager.choose(obs, info, can, res.options)
         if k is None:
             break
-        opt = options[k]
+        name, obj = split_choice(k)
+        if name not in by_name:
+            raise ValueError(f"the manager chose {k!r}, but the options are {list(by_name)}")
+        if obj is not None:
+            base.select(obj)
+            obs, info = base.last_obs, base.last_info
+        opt = by_name[name]
         if on_option is not None:
-            on_option("start", opt.name, res.steps)
+            on_option("start", k if obj is None else f"{name}@{obj}", res.steps)
 
         r = run_option(env, opt, obs, info, on_step=None if on_step is None else _offset(on_step, res.steps))
+        r.object = obj
         res.options.append(r)
         res.steps += r.steps
         res.ret += r.ret
@@ -83,6 +154,16 @@ def run_episode(
             on_option("end", r, res.steps)
         if r.terminated or r.truncated:
             break
+    if multi:
+        res.objects_placed = dict(base.placed_objects())
+        res.object_placed = bool(base.all_placed())
+        current = base.object_name
+        for o in objects:
+            base.select(o)
+            res.end_states[o] = base.object_state()
+        base.select(current)
+        res.end_state = "placed" if res.object_placed else "unplaced"
+        return res
     res.object_placed = bool(base.object_placed())
     state = getattr(base, "object_state", None)  # fake envs in unit tests may lack it
     res.end_state = state() if state is not None else ("placed" if res.object_placed else "")
@@ -99,12 +180,8 @@ def _offset(on_step: StepHook, t0: int) -> StepHook:
 
 
 def _tally(res: EpisodeResult, r: OptionResult) -> None:
-    ok = r.reason is Reason.SUCCESS
-    if r.option == "reach":
-        res.reach_eq20 |= ok
-    elif r.option == "grasp":
-        res.grasp |= ok
-    elif r.option == "place":
-        res.place_eq21 |= ok
-        if r.reason is Reason.FAILED and r.steps > 0:
-            res.dropped = True
+    """OR each flag the option reports (`options.registry`) into the episode's flags."""
+    from options.registry import flags_of
+
+    for f in flags_of(r.option):
+        res.flags[f.name] = res.flags.get(f.name, False) or bool(f.rule(r))

@@ -8,20 +8,35 @@ import numpy as np
 
 from hrl.episode import EpisodeResult
 
-#: JSON rate keys -> EpisodeResult attribute.
-RATE_KEYS: dict[str, str] = {
-    "reach_eq20": "reach_eq20",
-    "grasp": "grasp",
-    "place_eq21": "place_eq21",
-    "object_placed": "object_placed",
-    "dropped": "dropped",
-}
+#: The options whose flags every table shows (the paper's and the release); others' show once they ran.
+CORE_OPTIONS: tuple[str, ...] = ("reach", "grasp", "place", "release")
+
+
+def flags_shown(results: Sequence[EpisodeResult]):
+    """The `options.registry.Flag`s to report: the core options' and those any of `results` set."""
+    from options.registry import all_flags
+
+    seen = {k for r in results for k in r.flags}
+    core = {f.name for n in CORE_OPTIONS for f in _flags(n)}
+    return [f for f in all_flags() if f.name in core or f.name in seen]
+
+
+def _flags(name: str):
+    from options.registry import flags_of
+
+    return flags_of(name)
+
+
+def rate_keys(results: Sequence[EpisodeResult] = ()) -> list[str]:
+    """The JSON rate keys: the registered options' flags (`options.registry`: reach_eq20, grasp, place_eq21,
+    dropped for the built-ins; others once they ran), then object_placed (the strict criterion)."""
+    return [f.name for f in flags_shown(results)] + ["object_placed"]
 
 
 def rates(results: Sequence[EpisodeResult]) -> dict[str, float]:
     """Fraction of episodes where each outcome held (0..1); NaN-free for an empty list (all 0)."""
     n = max(len(results), 1)
-    return {k: sum(bool(getattr(r, a)) for r in results) / n for k, a in RATE_KEYS.items()}
+    return {k: sum(bool(getattr(r, k)) for r in results) / n for k in rate_keys(results)}
 
 
 def end_states(results: Sequence[EpisodeResult]) -> dict[str, float]:
@@ -46,7 +61,21 @@ def summarize(manager: str, seed: int, results: Sequence[EpisodeResult], wall_s:
         "mean_switches": float(np.mean([r.switches for r in results])) if results else 0.0,
         "wall_s": wall_s,
         "failures": failures(results),
+        **({"objects": per_object_placed(results)} if results and results[0].objects_placed else {}),
     }
+
+
+def per_object_placed(results: Sequence[EpisodeResult]) -> dict[str, dict[str, Any]]:
+    """Multi-object tasks: per object, the rate at which it ended in its bin, and where it lay at the end
+    (fractions of episodes by `envs.pick_place_env.OBJECT_STATES`)."""
+    from envs.pick_place_env import OBJECT_STATES
+
+    n = max(len(results), 1)
+    out: dict[str, dict[str, Any]] = {}
+    for o in results[0].objects_placed:
+        out[o] = {"placed": sum(r.objects_placed.get(o, False) for r in results) / n,
+                  "end_states": {k: sum(r.end_states.get(o) == k for r in results) / n for k in OBJECT_STATES}}
+    return out
 
 
 def failures(results: Sequence[EpisodeResult]) -> list[dict[str, Any]]:
@@ -59,29 +88,43 @@ def failures(results: Sequence[EpisodeResult]) -> list[dict[str, Any]]:
             for r in results if not r.object_placed]
 
 
+def _columns(rows: Sequence[dict[str, Any]]) -> list[tuple[str, str]]:
+    """(header, rate key) of the table: each flag some row reports, then placed."""
+    from options.registry import all_flags
+
+    keys = {k for s in rows for k in s["rates"]}
+    return [(f.column or f.name, f.name) for f in all_flags() if f.name in keys] + [("placed", "object_placed")]
+
+
 def format_table(rows: Sequence[dict[str, Any]]) -> str:
     """A plain-text table: one row per manager summary, then one per (manager, object)."""
-    head = f"{'manager':<10}{'episodes':>9}{'reach':>8}{'grasp':>8}{'place':>8}{'placed':>8}{'dropped':>9}{'steps':>8}{'switch':>8}{'ep/s':>7}"
+    cols = _columns(rows)
+    w = [max(8, len(h) + 1) for h, _ in cols]
+    head = f"{'manager':<10}{'episodes':>9}" + "".join(f"{h:>{n}}" for (h, _), n in zip(cols, w)) + f"{'steps':>8}{'switch':>8}{'ep/s':>7}"
     sub = "          (reach = Eq. 20, place = Eq. 21, placed = object in its bin: the strict criterion)"
     lines = [head, sub, "-" * len(head)]
     for s in rows:
         r = s["rates"]
         lines.append(
-            f"{s['manager']:<10}{s['episodes']:>9}{r['reach_eq20']:>8.1%}{r['grasp']:>8.1%}{r['place_eq21']:>8.1%}"
-            f"{r['object_placed']:>8.1%}{r['dropped']:>9.1%}{s['mean_steps']:>8.1f}{s['mean_switches']:>8.2f}"
-            f"{s['episodes'] / max(s['wall_s'], 1e-9):>7.2f}"
+            f"{s['manager']:<10}{s['episodes']:>9}" + "".join(f"{r.get(k, 0.0):>{n}.1%}" for (_, k), n in zip(cols, w))
+            + f"{s['mean_steps']:>8.1f}{s['mean_switches']:>8.2f}{s['episodes'] / max(s['wall_s'], 1e-9):>7.2f}"
         )
     lines.append("")
     lines.append("object at the end (a failure's cause: toppled and floor cannot be picked again by the top-down grasp)")
     for s in rows:
         if "end_states" in s:
             lines.append(f"{s['manager']:<10}" + "  ".join(f"{k} {v:.1%}" for k, v in s["end_states"].items()))
+    if any("objects" in s for s in rows):
+        lines.append("")
+        lines.append("per object (multi-object task): in its bin at the end | where it lay")
+        for s in rows:
+            for o, v in s.get("objects", {}).items():
+                lines.append(f"{s['manager']:<10}{o:<8}{v['placed']:>8.1%}   "
+                             + "  ".join(f"{k} {x:.1%}" for k, x in v["end_states"].items() if x))
     lines.append("")
-    lines.append(f"{'manager':<10}{'object':<8}{'episodes':>9}{'reach':>8}{'grasp':>8}{'place':>8}{'placed':>8}{'dropped':>9}")
+    lines.append(f"{'manager':<10}{'object':<8}{'episodes':>9}" + "".join(f"{h:>{n}}" for (h, _), n in zip(cols, w)))
     for s in rows:
         for obj, r in s["per_object"].items():
-            lines.append(
-                f"{s['manager']:<10}{obj:<8}{r['episodes']:>9}{r['reach_eq20']:>8.1%}{r['grasp']:>8.1%}"
-                f"{r['place_eq21']:>8.1%}{r['object_placed']:>8.1%}{r['dropped']:>9.1%}"
-            )
+            lines.append(f"{s['manager']:<10}{obj:<8}{r['episodes']:>9}"
+                         + "".join(f"{r.get(k, 0.0):>{n}.1%}" for (_, k), n in zip(cols, w)))
     return "\n".join(lines)

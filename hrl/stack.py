@@ -1,20 +1,21 @@
-"""Builds the option list that a manager runs: reach, grasp, place, release, from checkpoints or scripts."""
+"""Builds the option list that a manager runs, by name from the option registry (`options.registry`)."""
 
 from __future__ import annotations
 
-from typing import Optional
+from typing import Optional, Sequence
 
-from options import GraspOption, Option, PlaceOption, ReachOption, ReleaseOption, ScriptedPlace, ScriptedReach
+from options import Option
+from options.registry import build_options as _build
+
+#: The option sequence of the pick-and-place tasks: the paper's reach, grasp, place, and the release.
+PICK_PLACE_OPTIONS: tuple[str, ...] = ("reach", "grasp", "place", "release")
 
 
-def build_options(reach_policy: Optional[object] = None, place_policy: Optional[object] = None) -> list[Option]:
-    """The option list in the fixed order reach, grasp, place, release.
+def build_options(reach_policy: Optional[object] = None, place_policy: Optional[object] = None,
+                  names: Sequence[str] = PICK_PLACE_OPTIONS) -> list[Option]:
+    """The options `names` (default reach, grasp, place, release) with these trained policies.
 
     A policy of None uses the scripted fallback controller for that option.
     """
-    return [
-        ReachOption(reach_policy if reach_policy is not None else ScriptedReach()),
-        GraspOption(),
-        PlaceOption(place_policy if place_policy is not None else ScriptedPlace()),
-        ReleaseOption(),
-    ]
+    policies = {k: v for k, v in (("reach", reach_policy), ("place", place_policy)) if v is not None and k in names}
+    return _build(names, policies)

@@ -49,7 +49,11 @@ class ReachOption(_PolicyOption):
     name = "reach"
 
     def can_start(self, obs: np.ndarray, info: Mapping[str, Any]) -> bool:
-        return not reach_done(obs[P_EE], obs[P_PICK])
+        # Among several objects (info from a multi-object task): not towards an object already in its
+        # bin, nor with another object in the hand.
+        if info.get("object_placed", False) and "objects_placed" in info:
+            return False
+        return not info.get("any_held", False) and not reach_done(obs[P_EE], obs[P_PICK])
 
     def termination(self, obs: np.ndarray, info: Mapping[str, Any]) -> Optional[Reason]:
         return Reason.SUCCESS if reach_done(obs[P_EE], obs[P_PICK]) else None  # Eq. 20
@@ -131,7 +135,8 @@ class ReleaseOption(Option):
         return self.policy(obs)
 
     def termination(self, obs: np.ndarray, info: Mapping[str, Any]) -> Optional[Reason]:
-        return Reason.SUCCESS if info.get("object_placed") else None
+        # among several objects (multi-object info), also the fingers off every object, so a reach can follow
+        return Reason.SUCCESS if info.get("object_placed") and not info.get("any_held", False) else None
 
 
 def release_outside_episode(env: Any, budget: int = 40) -> bool:
@@ -146,3 +151,34 @@ def release_outside_episode(env: Any, budget: int = 40) -> bool:
         if env.object_placed():
             return True
     return False
+
+
+# ---------------------------------------------------------------------------------------------- registration
+def _scripted_or(policy: Optional[Policy], fallback: type) -> Policy:
+    return policy if policy is not None else fallback()
+
+
+def _register() -> None:
+    from options.policies import ScriptedPlace, ScriptedReach
+    from options.registry import Flag, OptionSpec, failed_after_starting, register_option, succeeded
+
+    register_option(OptionSpec(
+        "reach", lambda p: ReachOption(_scripted_or(p, ScriptedReach)), trained=True, object_parameterized=True,
+        flags=(Flag("reach_eq20", succeeded, "reach", "the reach option ended in Eq. 20"),),
+        description="move the grip site to the object's grasp point P_pick (SAC; terminates on Eq. 20)"))
+    register_option(OptionSpec(
+        "grasp", lambda p: GraspOption(),
+        flags=(Flag("grasp", succeeded, "grasp", "the grasp option ended with the object held"),),
+        description="joints braked, gripper closing (scripted, section 4.3)"))
+    register_option(OptionSpec(
+        "place", lambda p: PlaceOption(_scripted_or(p, ScriptedPlace)), trained=True, object_parameterized=True,
+        flags=(Flag("place_eq21", succeeded, "place", "the place option ended in Eq. 21"),
+               Flag("dropped", failed_after_starting, "dropped",
+                    "the object left the hand during place (after a successful grasp, before release)")),
+        description="carry the held object over the wall to its release point P_place (SAC; terminates on Eq. 21)"))
+    register_option(OptionSpec(
+        "release", lambda p: ReleaseOption(),
+        description="open the gripper and rise 10 cm (scripted); succeeds when robosuite's check holds"))
+
+
+_register()

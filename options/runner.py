@@ -22,6 +22,12 @@ class OptionResult:
     info: Mapping[str, Any] = field(repr=False)
     terminated: bool = False  # the env episode terminated during the option
     truncated: bool = False  # the env episode hit its horizon during the option
+    object: Optional[str] = None  # the object it acted on, where a multi-object task's manager chose one
+
+    @property
+    def label(self) -> str:
+        """"reach" or, with an object chosen, "reach:can" (the manager's choice)."""
+        return self.option if self.object is None else f"{self.option}:{self.object}"
 
 
 #: Called after every step: (step index within the option, action, obs, reward, info).

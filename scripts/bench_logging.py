@@ -60,14 +60,14 @@ def main(argv: list[str] | None = None) -> int:
 
     def plain(seed: int) -> tuple[float, float, int]:
         w0, c0 = time.perf_counter(), time.thread_time()
-        res = run_episode(env, FixedManager(len(options)), options, seed=seed)
+        res = run_episode(env, FixedManager(), options, seed=seed)
         return time.perf_counter() - w0, time.thread_time() - c0, res.steps
 
     def logged(i: int, seed: int) -> tuple[float, float, int, int]:
         w0, c0 = time.perf_counter(), time.thread_time()
         meta = {"seed": seed, "manager": "fixed"}
         with EpisodeLogger(episode_path(out, i), env, meta, scene_period_s=args.scene_period, typed=args.typed) as log:
-            res = run_episode(env, FixedManager(len(options)), options, seed=seed,
+            res = run_episode(env, FixedManager(), options, seed=seed,
                               on_step=log.on_step, on_option=log.on_option)
             log.close(episode_outcome(res))
         w, c = time.perf_counter() - w0, time.thread_time() - c0

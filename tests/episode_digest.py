@@ -61,7 +61,7 @@ def _manager_episodes(seeds: list[int], manager: str = "fixed", perturb: tuple[s
             h.update(o.tobytes())
             h.update(np.float64(r).tobytes())
 
-        m = FixedManager(len(options)) if manager == "fixed" else RetryManager()
+        m = FixedManager() if manager == "fixed" else RetryManager()
         res = run_episode(env, m, options, seed=seed, on_step=on_step, max_decisions=16 if manager == "fixed" else 10)
         out.append({"task": "pick_place", "manager": manager, "perturb": list(perturb), "seed": seed, "object": res.object, "sha256": h.hexdigest(),
                     "options": res.option_sequence(), "placed": res.object_placed, "end_state": res.end_state,

@@ -261,7 +261,7 @@ def test_drop_with_p1_drops_the_object_in_a_real_episode(pick_can):
     from hrl.stack import build_options
 
     env, options = apply_perturbations(pick_can, build_options(), [parse_perturb("drop:1")])
-    res = run_episode(env, FixedManager(len(options)), options, seed=0)
+    res = run_episode(env, FixedManager(), options, seed=0)
     assert [r.option for r in res.options] == ["reach", "grasp", "place"], res.timeline()
     assert res.grasp and res.dropped and not res.object_placed, res.timeline()
     assert res.options[-1].reason is Reason.FAILED and res.options[-1].steps <= 60
@@ -275,7 +275,7 @@ def test_miss_with_p1_cuts_the_first_reach_short(pick_can):
     env, options = apply_perturbations(pick_can, build_options(), [parse_perturb("miss:1")])
     _, info = env.reset(seed=0)
     d = info["perturbation"]["miss_within"]
-    res = run_episode(env, FixedManager(len(options)), options, seed=0)
+    res = run_episode(env, FixedManager(), options, seed=0)
     reach = res.options[0]
     gap = np.linalg.norm(reach.obs[P_EE] - reach.obs[P_PICK])
     assert reach.reason is Reason.SUCCESS and not reach.info["reach_eq20"] and gap < d, (gap, d)
@@ -290,20 +290,24 @@ def _result(option: str, reason: Reason) -> Any:
 def test_retry_manager_goes_back_to_reach_after_a_failure_and_releases_a_lucky_drop():
     from hrl.managers import RetryManager
 
-    m, obs, can = RetryManager(), np.zeros(52, np.float32), np.ones(4, bool)
+    names = ("reach", "grasp", "place", "release")
+
+    def can(*flags: bool) -> dict[str, bool]:
+        return dict(zip(names, flags))
+
+    m, obs, every = RetryManager(), np.zeros(52, np.float32), can(True, True, True, True)
     ok, fail = Reason.SUCCESS, Reason.FAILED
-    assert m.choose(obs, {}, can, []) == 0
-    assert m.choose(obs, {}, can, [_result("reach", ok)]) == 1
-    assert m.choose(obs, {}, can, [_result("reach", ok), _result("grasp", ok)]) == 2
-    assert m.choose(obs, {}, can, [_result("reach", ok), _result("grasp", ok), _result("place", fail)]) == 0
-    assert m.choose(obs, {}, can, [_result("reach", Reason.TIMEOUT)]) == 0
+    assert m.choose(obs, {}, every, []) == "reach"
+    assert m.choose(obs, {}, every, [_result("reach", ok)]) == "grasp"
+    assert m.choose(obs, {}, every, [_result("reach", ok), _result("grasp", ok)]) == "place"
+    assert m.choose(obs, {}, every, [_result("reach", ok), _result("grasp", ok), _result("place", fail)]) == "reach"
+    assert m.choose(obs, {}, every, [_result("reach", Reason.TIMEOUT)]) == "reach"
     dropped_in_bin = {"object_placed": True}
-    assert m.choose(obs, dropped_in_bin, can, [_result("place", fail)]) == 3
-    assert m.choose(obs, dropped_in_bin, can, [_result("place", fail), _result("release", ok)]) is None
+    assert m.choose(obs, dropped_in_bin, every, [_result("place", fail)]) == "release"
+    assert m.choose(obs, dropped_in_bin, every, [_result("place", fail), _result("release", ok)]) is None
     # the hand already at P_pick (reach cannot start): straight to the grasp; neither can start: stop
-    no_reach = np.array([False, True, True, True])
-    assert m.choose(obs, {}, no_reach, [_result("grasp", fail)]) == 1
-    assert m.choose(obs, {}, np.array([False, False, True, True]), [_result("grasp", fail)]) is None
+    assert m.choose(obs, {}, can(False, True, True, True), [_result("grasp", fail)]) == "grasp"
+    assert m.choose(obs, {}, can(False, False, True, True), [_result("grasp", fail)]) is None
 
 
 def test_reach_cannot_start_where_eq20_already_holds():

@@ -62,7 +62,7 @@ def logged(env, tmp_path_factory):
                 seen["part_during"] = part_path(path).exists()
                 seen["final_during"] = path.exists()
 
-        res = run_episode(env, FixedManager(len(options)), options, seed=SEED, on_step=on_step, on_option=log.on_option)
+        res = run_episode(env, FixedManager(), options, seed=SEED, on_step=on_step, on_option=log.on_option)
         log.close(episode_outcome(res))
     d = env.unwrapped.data
     seen["last_xquat"] = d.xquat.copy()
@@ -314,7 +314,7 @@ def test_an_exception_leaves_a_finished_part_file(env, tmp_path):
 
     with pytest.raises(RuntimeError):
         with EpisodeLogger(path, env, {"seed": 7}) as log:
-            run_episode(env, FixedManager(len(options)), options, seed=7, on_step=boom, on_option=log.on_option)
+            run_episode(env, FixedManager(), options, seed=7, on_step=boom, on_option=log.on_option)
     assert not path.exists() and part_path(path).exists()
     rep = read_report(part_path(path))
     assert rep.complete and rep.steps == 30
@@ -331,7 +331,7 @@ def test_the_same_seed_gives_the_same_bytes(logged, env, tmp_path):
 def _log_episode(env, path, **kw):
     options = build_options()
     with EpisodeLogger(path, env, {"seed": SEED, "manager": "fixed", "checkpoints": {"reach": "sha256:ab12"}}, **kw) as log:
-        res = run_episode(env, FixedManager(len(options)), options, seed=SEED, on_step=log.on_step, on_option=log.on_option)
+        res = run_episode(env, FixedManager(), options, seed=SEED, on_step=log.on_step, on_option=log.on_option)
         log.close(episode_outcome(res))
     return res
 

@@ -24,7 +24,7 @@ def main(args: argparse.Namespace) -> int:
     options = build_options()
     placed = 0
     for i in range(args.episodes):
-        res = run_episode(env, FixedManager(len(options)), options, seed=args.seed + i)
+        res = run_episode(env, FixedManager(), options, seed=args.seed + i)
         placed += res.object_placed
         print(f"episode {i} (seed {args.seed + i}): {res.object} -> bin {res.target_bin}")
         for name, first, last, reason in res.timeline():

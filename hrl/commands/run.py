@@ -21,6 +21,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--manager", default="fixed",
                    help=f"which manager chooses the options: {', '.join(MANAGERS)}, or several comma-separated "
                         "(one table row each, same seeds)")
+    p.add_argument("--task", default="pick_place",
+                   help="the task (envs.tasks): pick_place (default; one object per episode), or sort (all four "
+                        "objects into their bins), sort_can_bread, sort_cereal_milk")
     p.add_argument("--episodes", type=int, default=20, help="number of episodes (default 20)")
     p.add_argument("--seed", type=int, default=0, help="seed of the first episode; episode i uses seed+i (default 0)")
     p.add_argument("--object", default=None, help="fix the object: milk, bread, cereal or can (default: random)")
@@ -66,6 +69,15 @@ def main(args: argparse.Namespace) -> int:
                         "(or several, comma-separated, e.g. fixed,learned)")
     if args.episodes < 1:
         raise UserError("--episodes must be at least 1")
+    from envs.tasks import get_task
+
+    task = get_task(args.task)
+    if task.multi_object and "retry" in managers:
+        raise UserError(f"the retry manager is for single-object tasks; with --task {args.task} use fixed or learned")
+    if task.multi_object and args.object is not None:
+        raise UserError(f"--object fixes the object of a single-object task; {args.task} has {', '.join(task.objects)}")
+    if task.multi_object and args.perturb:
+        raise UserError("--perturb is for single-object tasks")
     if args.camera is not None and not (args.log_mcap or args.video):
         raise UserError("--camera adds a camera to the MCAP logs or the videos: use it with --log-mcap DIR or --video DIR")
     parse_size(args.camera_size)
@@ -113,18 +125,28 @@ def _run(name: str, args: argparse.Namespace, reach_ck, place_ck, perturbations,
     from hrl.perturb import apply_perturbations
     from hrl.progress import progress
 
+    from envs.tasks import get_task
+    from hrl.episode import choices
+    from options.registry import build_options
+
+    task = get_task(args.task)
     options = load_options(reach_ck, place_ck, recovery_ck)  # a bad checkpoint fails before the env is built
-    env = envs.make("pick_place", seed=args.seed, object=args.object)
+    options += build_options([n for n in task.options if n not in {o.name for o in options}])
+    env = envs.make(task.name, seed=args.seed, object=args.object)
     env, options = apply_perturbations(env, options, perturbations, seed=args.seed)
     if name == "learned":
         from hrl.managers.learned import LearnedManager
 
-        manager = LearnedManager(args.manager_checkpoint, option_names=[o.name for o in options])
+        manager = LearnedManager(args.manager_checkpoint, option_names=choices(env, options))
         max_decisions = manager.max_decisions  # the limit it was trained with
+    elif task.multi_object:
+        from hrl.managers.fixed import FixedOrderManager
+
+        manager, max_decisions = FixedOrderManager(env.unwrapped.objects, task.options), 12 * len(task.objects)
     elif name == "retry":
         manager, max_decisions = RetryManager(), 10  # the learned manager's limit, for a like-for-like row
     else:
-        manager, max_decisions = FixedManager(len(options)), 16
+        manager, max_decisions = FixedManager(), 16
     from pathlib import Path
 
     from hrl.mcaplog import EpisodeLogger, episode_outcome, episode_path, file_digest
@@ -176,6 +198,7 @@ def _run(name: str, args: argparse.Namespace, reach_ck, place_ck, perturbations,
     env.close()
     summary = summarize(name, args.seed, results, time.perf_counter() - t0)
     summary["perturb"] = [str(p) for p in perturbations]
+    summary["task"] = task.name
     from hrl.defaults import shown
 
     summary["options"] = {"reach": shown(reach_ck), "place": shown(place_ck)}

@@ -10,22 +10,40 @@ import numpy as np
 from options.runner import OptionResult
 
 
+#: What a manager chooses: a registered option's name ("grasp"), or for an object-parameterized option
+#: among several objects, "option:object" ("reach:can"). Never a position.
+Choice = str
+
+
+def choice(option: str, obj: Optional[str] = None) -> Choice:
+    """The choice of `option`, on object `obj` (None: the selected object, or the only one)."""
+    return option if obj is None else f"{option}:{obj}"
+
+
+def split_choice(c: Choice) -> tuple[str, Optional[str]]:
+    """"reach:can" -> ("reach", "can"); "grasp" -> ("grasp", None)."""
+    opt, _, obj = str(c).partition(":")
+    return opt, (obj or None)
+
+
 class Manager(abc.ABC):
     """A high-level policy over options: one decision runs one option to its end (a semi-MDP step).
 
     The episode runner calls `reset()` at the start of an episode, then repeatedly
     `choose(obs, info, can_start, history)`:
 
-    - obs: (52,) float32, the Eq. 9 observation (`envs.OBS_LAYOUT`) when the decision is made;
-    - info: the env's last info (object_held, object_placed, ...);
-    - can_start: (num_options,) bool, each option's initiation set at this state, in the order of
-      the runner's option list;
+    - obs: (52,) float32, the Eq. 9 observation (`envs.OBS_LAYOUT`) when the decision is made (for the
+      selected object, in a multi-object task);
+    - info: the env's last info (object_held, object_placed, ...; objects_placed in multi-object tasks);
+    - can_start: choice -> bool, in the runner's order: each option's initiation set at this state. The
+      choices are the option names ("reach", "grasp", ...), and in a multi-object task "option:object" for
+      the object-parameterized options ("reach:can", "place:milk", ...);
     - history: the results of the options run so far in this episode.
 
-    It returns the index of the option to run, or None to end the episode. If it picks an option
-    whose initiation set does not hold, that option ends at once with `failed` and 0 steps
-    (it costs a decision, not simulation time). What happens after a failed option is the
-    manager's call: the fixed manager ends the episode, a learned one may try something else.
+    It returns one of those choices, or None to end the episode. If it picks one whose initiation set does
+    not hold, that option ends at once with `failed` and 0 steps (it costs a decision, not simulation time).
+    What happens after a failed option is the manager's call: the fixed manager ends the episode, a learned
+    one may try something else.
     """
 
     name: str
@@ -39,7 +57,7 @@ class Manager(abc.ABC):
         self,
         obs: np.ndarray,
         info: Mapping[str, Any],
-        can_start: np.ndarray,
+        can_start: Mapping[Choice, bool],
         history: Sequence[OptionResult],
-    ) -> Optional[int]:
-        """Index of the next option, or None to stop."""
+    ) -> Optional[Choice]:
+        """The next choice (a key of `can_start`), or None to stop."""

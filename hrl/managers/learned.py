@@ -60,6 +60,8 @@ class TrainManagerConfig:
     """Seeds the envs (episode e of copy i: seed + i + num_envs * e) and torch (network init, sampling)."""
     run_dir: str = "logs/train-manager"
     resume: bool = False
+    task: str = "pick_place"
+    """The task (`envs.tasks`): pick_place, or a multi-object one (sort, sort_can_bread, sort_cereal_milk)."""
     object: Optional[str] = None
     """Fix the object (milk, bread, cereal, can); None draws one per episode."""
     perturb: tuple[str, ...] = ()
@@ -179,7 +181,7 @@ def real_copy_factory(cfg: TrainManagerConfig) -> CopyFactory:
         from hrl.defaults import load_options
         from hrl.perturb import apply_perturbations, parse_perturbs
 
-        env = envs.make("pick_place", seed=cfg.seed + i, object=cfg.object)
+        env = envs.make(cfg.task, seed=cfg.seed + i, object=cfg.object)
         options = load_options(*(None if c is None else Path(c) for c in
                                  (cfg.reach_checkpoint, cfg.place_checkpoint, cfg.reach_recovery_checkpoint)))
         return apply_perturbations(env, options, parse_perturbs(cfg.perturb), seed=cfg.seed + i)
@@ -200,6 +202,8 @@ def manager_metadata(cfg: TrainManagerConfig, vec: OptionVecEnv) -> dict[str, An
     """What a checkpoint carries so that `LearnedManager` can rebuild its policy."""
     return {
         "format": 1,
+        "task": cfg.task,
+        "observation": "multi" if vec.copies[0].multi else "single",
         "option_names": vec.option_names,
         "num_options": vec.num_options,
         "obs_dim": vec.obs_dim,
@@ -467,30 +471,51 @@ class LearnedManager(Manager):
         self.mask_invalid: bool = bool(meta["mask_invalid"])
         self.max_decisions: int = int(meta["max_decisions"])
         self.device = device
+        self.env_ref: Any = None
 
-    def _input(self, obs: np.ndarray, info: Mapping[str, Any], can_start: np.ndarray,
+    def _mask(self, can_start: Mapping[str, bool]) -> np.ndarray:
+        """can_start (choice -> bool) as a (K,) mask in the order the manager was trained with."""
+        if not isinstance(can_start, Mapping):
+            raise TypeError("can_start must map each choice (option name) to whether it can start")
+        if sorted(can_start) != sorted(self.option_names):
+            raise CheckpointError(f"the manager was trained over options {self.option_names}, but was given "
+                                  f"{list(can_start)}")
+        return np.array([bool(can_start[n]) for n in self.option_names], dtype=bool)
+
+    def _input(self, obs: np.ndarray, info: Mapping[str, Any], can_start: Mapping[str, bool],
                history: Sequence[OptionResult]) -> TensorDict:
-        if len(can_start) != self.num_options:
-            raise ValueError(f"can_start has {len(can_start)} entries; the manager was trained over {self.num_options} options")
+        mask = self._mask(can_start)
         last = history[-1] if history else None
-        k = self.option_names.index(last.option) if last is not None else None
-        x = manager_observation(obs, info, k, last.reason if last is not None else None, self.num_options)
+        k = self.option_names.index(last.label) if last is not None else None
+        if self.meta.get("observation", "single") == "multi":
+            from hrl.managers.multi_obs import multi_object_observation
+
+            x = multi_object_observation(self.env_ref, k, last.reason if last is not None else None,
+                                         self.num_options)
+        else:
+            x = manager_observation(obs, info, k, last.reason if last is not None else None, self.num_options)
         if x.shape[0] != self.meta["obs_dim"]:
             raise ValueError(f"manager observation has {x.shape[0]} values; the checkpoint expects {self.meta['obs_dim']}")
         td = {POLICY_KEY: torch.as_tensor(x, device=self.device)[None]}
         if self.mask_invalid:
-            td[MASK_KEY] = torch.as_tensor(np.asarray(can_start, dtype=bool), device=self.device)[None]
+            td[MASK_KEY] = torch.as_tensor(mask, device=self.device)[None]
         return TensorDict(td, batch_size=[1], device=self.device)
 
-    def probabilities(self, obs: np.ndarray, info: Mapping[str, Any], can_start: np.ndarray,
-                      history: Sequence[OptionResult]) -> np.ndarray:
-        """(K,) the policy's probability of each option (masked ones are 0)."""
+    def probabilities(self, obs: np.ndarray, info: Mapping[str, Any], can_start: Mapping[str, bool],
+                      history: Sequence[OptionResult]) -> dict[str, float]:
+        """choice -> the policy's probability of it (masked ones are 0)."""
         with torch.inference_mode():
             logits = self.actor.logits(self._input(obs, info, can_start, history))
-        return torch.softmax(logits, dim=-1)[0].cpu().numpy()
+        p = torch.softmax(logits, dim=-1)[0].cpu().numpy()
+        return {n: float(v) for n, v in zip(self.option_names, p)}
 
-    def choose(self, obs: np.ndarray, info: Mapping[str, Any], can_start: np.ndarray,
-               history: Sequence[OptionResult]) -> Optional[int]:
+    def bind(self, env: Any) -> None:
+        """Give the manager the env (unwrapped); needed by multi-object managers, whose observation holds
+        every object's pose and whether it is placed (`hrl.managers.multi_obs`)."""
+        self.env_ref = env.unwrapped
+
+    def choose(self, obs: np.ndarray, info: Mapping[str, Any], can_start: Mapping[str, bool],
+               history: Sequence[OptionResult]) -> Optional[str]:
         with torch.inference_mode():
             k = self.actor(self._input(obs, info, can_start, history))
-        return int(k.reshape(-1)[0].item())
+        return self.option_names[int(k.reshape(-1)[0].item())]

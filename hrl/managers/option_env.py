@@ -106,13 +106,25 @@ class Decision:
 
 
 class ManagerEnv:
-    """One inner env and its options, stepped one decision (one whole option) at a time."""
+    """One inner env and its options, stepped one decision (one whole option) at a time.
+
+    The manager's actions are the env's choices (`hrl.episode.choices`): the option names, and in a
+    multi-object task "option:object" for the object-parameterized options. In a multi-object task the
+    observation is `hrl.managers.multi_obs.multi_object_observation`, the success reward is paid per
+    object placed (success_reward / M, taken back if it leaves its bin) plus success_reward when all are.
+    """
 
     def __init__(self, env: Any, options: Sequence[Option], cfg: ManagerEnvConfig = ManagerEnvConfig()) -> None:
+        from hrl.episode import choices
+
         if len(options) < 2:
             raise ValueError(f"a manager needs at least 2 options to choose from, got {len(options)}")
         self.env, self.options, self.cfg = env, list(options), cfg
-        self.num_options = len(self.options)
+        self._by_name = {o.name: o for o in self.options}
+        self.choices: list[str] = choices(env, self.options)
+        self.multi = bool(getattr(getattr(env.unwrapped, "task_spec", None), "multi_object", False))
+        self.num_options = len(self.choices)
+        self._placed = 0
         self.obs: np.ndarray = np.zeros(0, dtype=np.float32)
         self.info: Mapping[str, Any] = {}
         self.last_option: Optional[int] = None
@@ -122,34 +134,57 @@ class ManagerEnv:
 
     @property
     def option_names(self) -> list[str]:
-        return [o.name for o in self.options]
+        """The manager's choices, by name (recorded in its checkpoints as `option_names`)."""
+        return list(self.choices)
 
     def reset(self, seed: Optional[int] = None) -> np.ndarray:
         """Start an episode of the inner env; returns the manager observation."""
         self.obs, self.info = self.env.reset(seed=seed)
         self.last_option = self.last_reason = None
-        self.decisions = self.steps = 0
+        self.decisions = self.steps = self._placed = 0
         return self.observation()
 
     def observation(self) -> np.ndarray:
+        if self.multi:
+            from hrl.managers.multi_obs import multi_object_observation
+
+            return multi_object_observation(self.env.unwrapped, self.last_option, self.last_reason, self.num_options)
         return manager_observation(self.obs, self.info, self.last_option, self.last_reason, self.num_options)
 
     def can_start(self) -> np.ndarray:
-        """(K,) bool: each option's initiation set at the current state."""
-        return np.array([o.can_start(self.obs, self.info) for o in self.options], dtype=bool)
+        """(K,) bool: each choice's initiation set at the current state."""
+        from hrl.episode import available
+
+        can = available(self.env, self._by_name, self.choices, self.obs, self.info)
+        return np.array([can[c] for c in self.choices], dtype=bool)
 
     def step(self, k: int) -> Decision:
-        """Run option `k` to its end (an option that cannot start fails at once: 0 steps)."""
+        """Run choice `k` to its end (an option that cannot start fails at once: 0 steps)."""
+        from hrl.managers.base import split_choice
+
         if not 0 <= k < self.num_options:
             raise ValueError(f"option index must be in [0, {self.num_options}), got {k}")
-        valid = bool(self.options[k].can_start(self.obs, self.info))
-        r = run_option(self.env, self.options[k], self.obs, self.info)
+        name, obj = split_choice(self.choices[k])
+        if obj is not None:
+            base = self.env.unwrapped
+            base.select(obj)
+            self.obs, self.info = base.last_obs, base.last_info
+        option = self._by_name[name]
+        valid = bool(option.can_start(self.obs, self.info))
+        r = run_option(self.env, option, self.obs, self.info)
+        r.object = obj
         self.obs, self.info = r.obs, r.info
         self.last_option, self.last_reason = k, r.reason
         self.decisions += 1
         self.steps += r.steps
-        placed = bool(self.info.get("object_placed", False))
         reward = -self.cfg.step_cost * r.steps - self.cfg.decision_cost - (0.0 if valid else self.cfg.invalid_penalty)
+        if self.multi:
+            now = sum(self.info.get("objects_placed", {}).values())
+            reward += self.cfg.success_reward * (now - self._placed) / len(self.env.unwrapped.objects)
+            self._placed = now
+            placed = bool(self.info.get("all_placed", False))
+        else:
+            placed = bool(self.info.get("object_placed", False))
         if placed:
             reward += self.cfg.success_reward
         terminated = placed or r.terminated
@@ -235,7 +270,7 @@ class OptionVecEnv(VecEnv):
             self._obs[i] = c.observation()
             if d.terminated or d.truncated:
                 dones[i], time_outs[i] = True, d.truncated
-                placed.append(float(bool(c.info.get("object_placed", False))))
+                placed.append(float(bool(c.info.get("all_placed", c.info.get("object_placed", False)))))
                 decisions.append(float(c.decisions))
                 steps.append(float(c.steps))
                 self._obs[i] = self._reset(i)

@@ -6,12 +6,11 @@ from typing import Any, Mapping, Optional, Sequence
 
 import numpy as np
 
-from hrl.managers.base import Manager
+from hrl.managers.base import Choice, Manager
 from options.base import Reason
 from options.runner import OptionResult
 
-#: Option order of `hrl.stack.build_options`.
-REACH, GRASP, PLACE, RELEASE = 0, 1, 2, 3
+REACH, GRASP, PLACE, RELEASE = "reach", "grasp", "place", "release"
 
 
 class RetryManager(Manager):
@@ -30,9 +29,9 @@ class RetryManager(Manager):
         self,
         obs: np.ndarray,
         info: Mapping[str, Any],
-        can_start: np.ndarray,
+        can_start: Mapping[Choice, bool],
         history: Sequence[OptionResult],
-    ) -> Optional[int]:
+    ) -> Optional[Choice]:
         last = history[-1] if history else None
         if info.get("object_placed"):
             return None if last is not None and last.option == "release" else RELEASE
@@ -42,9 +41,9 @@ class RetryManager(Manager):
         return self._again(can_start) if nxt is None else nxt  # after a release that left the object outside its bin
 
     @staticmethod
-    def _again(can_start: np.ndarray) -> Optional[int]:
+    def _again(can_start: Mapping[Choice, bool]) -> Optional[Choice]:
         """Start over: reach, or the grasp where the hand is already at P_pick (Eq. 20 holds, so reach
         cannot start); None (stop) when neither can (fingers closed at P_pick)."""
-        if can_start[REACH]:
+        if can_start.get(REACH, False):
             return REACH
-        return GRASP if can_start[GRASP] else None
+        return GRASP if can_start.get(GRASP, False) else None

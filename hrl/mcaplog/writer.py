@@ -216,15 +216,16 @@ def file_digest(path: Optional[str | os.PathLike]) -> str:
 
 def episode_outcome(result: Any) -> dict[str, Any]:
     """The outcome of an `hrl.episode.EpisodeResult` as a plain dict for `EpisodeLogger.close`."""
+    from hrl.metrics import flags_shown
+
     return {
         "steps": int(result.steps),
         "return": float(result.ret),
         "object_placed": bool(result.object_placed),
-        "reach_eq20": bool(result.reach_eq20),
-        "grasp": bool(result.grasp),
-        "place_eq21": bool(result.place_eq21),
-        "dropped": bool(result.dropped),
+        # every flag the registered options report (options.registry): reach_eq20, grasp, place_eq21, dropped, ...
+        **{f.name: bool(getattr(result, f.name)) for f in flags_shown([result])},
         "timeline": [list(t) for t in result.timeline()],
+        **({"objects_placed": dict(result.objects_placed)} if getattr(result, "objects_placed", None) else {}),
     }
 
 

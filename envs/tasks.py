@@ -1,0 +1,174 @@
+"""Tasks declared as data (dm_control style): what a `PickPlaceEnv` episode is about, looked up by name.
+
+A `Task` names its objects, where its episodes start, its goal (and with it the Eq. 16-17 reward weights),
+its termination, its success, its horizon and the option sequence a fixed manager runs. `envs.make(name)`
+looks the task up in `TASKS`; `register_task` adds one. The env's physics, observation (Eq. 9), action
+(Eq. 10-11) and reward terms (Eq. 12-18) are the same for every task.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, Callable, Mapping, Optional
+
+import numpy as np
+
+from envs.rewards import PLACE_WEIGHTS, REACH_WEIGHTS
+from envs.scene import HORIZON
+from hrl.errors import UserError
+
+if TYPE_CHECKING:
+    from envs.pick_place_env import PickPlaceEnv
+
+#: (env, object held) -> (goal position (3,) in m, Eq. 16-17 weights).
+Goal = Callable[["PickPlaceEnv", bool], tuple[np.ndarray, Any]]
+#: (env, step info) -> whether the episode terminates.
+Termination = Callable[["PickPlaceEnv", Mapping[str, Any]], bool]
+#: env -> whether the episode's task is done (its success criterion, checked by robosuite's own code).
+Success = Callable[["PickPlaceEnv"], bool]
+
+#: Where a task's episodes start: at robosuite's reset ("home"), or where the reach option and the grasp
+#: leave the hand holding the object ("held", Algorithm 1: a start-state producer drives the env there).
+STARTS: tuple[str, ...] = ("home", "held")
+
+#: The four objects of robosuite's PickPlace, in robosuite's order (its object_id and target bin).
+ALL_OBJECTS: tuple[str, ...] = ("milk", "bread", "cereal", "can")
+
+
+def goal_pick(env: "PickPlaceEnv", held: bool) -> tuple[np.ndarray, Any]:
+    """Eq. 16-17 for reach: the goal is P_pick."""
+    return env.p_pick(), REACH_WEIGHTS
+
+
+def goal_place(env: "PickPlaceEnv", held: bool) -> tuple[np.ndarray, Any]:
+    """Eq. 16-17 for place: the goal is P_place."""
+    return env.p_place, PLACE_WEIGHTS
+
+
+def goal_pick_then_place(env: "PickPlaceEnv", held: bool) -> tuple[np.ndarray, Any]:
+    """P_pick until the (selected) object is held, then P_place."""
+    return goal_place(env, held) if held else goal_pick(env, held)
+
+
+def on_info(key: str) -> Termination:
+    """Terminate when the step info's `key` is true (reach_eq20: Eq. 20, place_eq21: Eq. 21, ...)."""
+
+    def term(env: "PickPlaceEnv", info: Mapping[str, Any]) -> bool:
+        return bool(info[key])
+
+    term.__name__ = f"on_{key}"
+    return term
+
+
+def all_placed(env: "PickPlaceEnv") -> bool:
+    """robosuite's own check: every object of the task is in its bin (with the gripper away from it)."""
+    return env.all_placed()
+
+
+def selected_placed(env: "PickPlaceEnv") -> bool:
+    """robosuite's own check for the selected object: in its bin, gripper away from it."""
+    return env.object_placed()
+
+
+def eq20(env: "PickPlaceEnv") -> bool:
+    from envs.predicates import reach_done
+
+    return bool(reach_done(env.data.site_xpos[env.refs.site_id], env.p_pick()))
+
+
+def eq21(env: "PickPlaceEnv") -> bool:
+    from envs.predicates import place_done
+
+    return bool(place_done(env.data.site_xpos[env.refs.site_id], env.p_place))
+
+
+@dataclass(frozen=True)
+class Task:
+    """One task, as data.
+
+    Attributes:
+        name: its name in `envs.make`, `hrl run --task`, logs.
+        objects: the objects in the scene, all at once (robosuite's `single_object_mode=0`); None: one object
+            per episode, drawn from ALL_OBJECTS (or fixed with `envs.make(..., object=...)`).
+        start: one of STARTS.
+        goal: the goal and reward weights (Eq. 16-17) given whether the selected object is held.
+        termination: ends the episode (not the horizon: that is truncation).
+        success: the task's success criterion (for tables), checked on the env.
+        horizon: control steps (1/20 s) per episode.
+        options: the option sequence a fixed manager runs per object (registered option names).
+        reward_terms: the named reward terms of the step info's "reward_terms" (Eq. 12-18; opt-in extras).
+        description: one line for `--help` and docs.
+    """
+
+    name: str
+    objects: Optional[tuple[str, ...]]
+    start: str
+    goal: Goal
+    termination: Termination
+    success: Success
+    horizon: int
+    options: tuple[str, ...] = ("reach", "grasp", "place", "release")
+    reward_terms: tuple[str, ...] = ("r_x", "r_y", "r_z", "r_energy")
+    description: str = ""
+
+    def __post_init__(self) -> None:
+        if self.start not in STARTS:
+            raise ValueError(f"task {self.name!r}: start must be one of {STARTS}, got {self.start!r}")
+        if self.objects is not None:
+            bad = [o for o in self.objects if o not in ALL_OBJECTS]
+            if bad or not self.objects or len(set(self.objects)) != len(self.objects):
+                raise ValueError(f"task {self.name!r}: objects must be distinct names from {ALL_OBJECTS}, "
+                                 f"got {self.objects}")
+
+    @property
+    def multi_object(self) -> bool:
+        """Whether several objects share the scene (one is selected at a time: `PickPlaceEnv.select`)."""
+        return self.objects is not None
+
+
+#: Horizon of the full single-object task: reach (300) + grasp (30) + place (300) + release (40), rounded up.
+PICK_PLACE_HORIZON: int = 700
+#: Control steps per object in the multi-object tasks: a pick-and-place and one retry (2 x 700, 70 s).
+SORT_STEPS_PER_OBJECT: int = 1400
+
+TASKS: dict[str, Task] = {}
+
+
+def register_task(task: Task, *, replace: bool = False) -> Task:
+    """Add `task` to `TASKS` (its name must be new unless replace=True); returns it."""
+    if task.name in TASKS and not replace:
+        raise ValueError(f"a task named {task.name!r} is already registered")
+    TASKS[task.name] = task
+    return task
+
+
+def get_task(name: str) -> Task:
+    """The task registered as `name`; UserError naming the registered ones otherwise."""
+    try:
+        return TASKS[name]
+    except KeyError:
+        raise UserError(f"unknown task {name!r}; choose one of {', '.join(TASKS)}") from None
+
+
+def sort_task(objects: tuple[str, ...] = ALL_OBJECTS) -> Task:
+    """robosuite's PickPlace with `objects` in the left bin at once; success: every one in its own bin."""
+    return Task(
+        name="sort" if objects == ALL_OBJECTS else "sort_" + "_".join(objects),
+        objects=tuple(objects), start="home", goal=goal_pick_then_place,
+        termination=lambda env, info: bool(info["all_placed"]), success=all_placed,
+        horizon=SORT_STEPS_PER_OBJECT * len(objects), options=("home", "reach", "grasp", "place", "release"),
+        description=f"sort {', '.join(objects)} from the left bin each into its quarter of the right bin")
+
+
+register_task(Task("pick_place", None, "home", goal_pick_then_place, on_info("object_placed"), selected_placed,
+                   PICK_PLACE_HORIZON,
+                   description="reach, grasp, place and release one object; terminates when it is in its bin"))
+register_task(Task("reach", None, "home", goal_pick, on_info("reach_eq20"), eq20, HORIZON,
+                   options=("reach",),
+                   description="reach the object's grasp point from home; terminates on Eq. 20"))
+register_task(Task("place", None, "held", goal_place, on_info("place_eq21"), eq21, HORIZON,
+                   options=("place",),
+                   description="carry the held object to its release point; terminates on Eq. 21"))
+register_task(sort_task())
+register_task(sort_task(("can", "bread")))
+register_task(sort_task(("cereal", "milk")))

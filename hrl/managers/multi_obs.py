@@ -1,0 +1,51 @@
+"""The manager's observation in a multi-object task: the hand, every object's pose and state, the last choice.
+
+Layout (float32), for M objects (the task's, in its order) and K choices:
+
+    P_ee (3, m) | finger joint positions (2, m)
+    per object: position (3, m) | world z of its z axis (1: 1 upright, 0 on its side) | placed (1) | held (1)
+    selected object one-hot (M)
+    last choice one-hot (K + 1, the last slot "none" at the episode start) | why it ended (4: success,
+    timeout, failed, none)
+
+5 + 7M + K + 1 + 4 values: 48 for `sort` (M = 4, K = 10 choices: reach and place per object, grasp,
+release).
+"""
+
+from __future__ import annotations
+
+from typing import Any, Optional
+
+import numpy as np
+
+from options.base import Reason
+
+#: Order of the termination-reason one-hot (as `hrl.managers.option_env.REASONS`).
+_REASONS: tuple[Reason, ...] = (Reason.SUCCESS, Reason.TIMEOUT, Reason.FAILED)
+
+
+def multi_object_obs_dim(num_objects: int, num_choices: int) -> int:
+    """Size of `multi_object_observation` for M objects and K choices."""
+    return 5 + 7 * num_objects + num_choices + 1 + len(_REASONS) + 1
+
+
+def multi_object_observation(env: Any, last_choice: Optional[int], last_reason: Optional[Reason],
+                             num_choices: int) -> np.ndarray:
+    """The manager's input in a multi-object task (see the module docstring); `env` is the unwrapped env."""
+    d = env.data
+    objects = env.objects
+    placed = env.placed_objects()
+    held = env.held_objects()
+    parts = [d.site_xpos[env.refs.site_id], d.qpos[env._gripper_qpos_idx]]
+    for o in objects:
+        pose = env.object_pose(o)
+        b = env.robosuite.obj_body_id[env.robosuite.objects[env.object_index(o)].name]
+        up = d.xmat[b].reshape(3, 3)[2, 2]
+        parts.append(np.concatenate([pose[:3], [up, float(placed[o]), float(held[o])]]))
+    sel = np.zeros(len(objects))
+    sel[objects.index(env.object_name)] = 1.0
+    last = np.zeros(num_choices + 1)
+    last[num_choices if last_choice is None else last_choice] = 1.0
+    why = np.zeros(len(_REASONS) + 1)
+    why[len(_REASONS) if last_reason is None else _REASONS.index(Reason(last_reason))] = 1.0
+    return np.concatenate([*parts, sel, last, why]).astype(np.float32)

@@ -1,0 +1,83 @@
+"""A scripted `home` option: lift the empty hand clear, then drive the arm back to its home pose.
+
+It is what a multi-object task needs between objects: the trained reach starts from home in training (Table 1:
+98% from there), while a reach that starts where the last place left the arm, above the right bin, runs the
+recovery policy and often misses among the other objects. It is also this project's worked example of adding
+an option: this one module and its `register_option` call (`docs/EXTENDING.md`); nothing else names it.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Mapping, Optional
+
+import numpy as np
+
+from envs.layout import GRIPPER_QPOS, OBS_LAYOUT, QDOT
+from envs.scripted import OPEN
+from envs.start_states import CLOSED_WIDTH
+from options.base import Option, Reason
+from options.registry import Flag, OptionSpec, register_option, succeeded
+
+#: Joint-space PD gains on the angle error (rad) and velocity (rad/s), in Nm, before the torque scale.
+KP: float = 60.0
+KD: float = 10.0
+#: Home is reached when every arm joint is within this of its home angle (rad) and slower than 0.2 rad/s.
+TOLERANCE: float = 0.1
+#: The hand rises to this grip-site height (m) before it crosses, so it clears the bins' walls and the objects.
+CLEAR_Z: float = 1.05
+
+
+class HomeOption(Option):
+    """Back to robosuite's home pose (`robot.init_qpos`), gripper open: the hand rises first (shoulder and elbow
+    turn up until the grip site is at CLEAR_Z), then a joint-space PD drives every joint to its home angle.
+
+    Initiation: the hand is empty and some joint is more than TOLERANCE from home. Termination: every joint
+    within TOLERANCE and slower than 0.2 rad/s (success). Budget: 120 steps (6 s).
+    """
+
+    name = "home"
+
+    def __init__(self, budget: int = 120) -> None:
+        self.budget = budget
+        self._env: Any = None
+        self._q_home: Optional[np.ndarray] = None
+
+    def can_start(self, obs: np.ndarray, info: Mapping[str, Any]) -> bool:
+        if info.get("object_held", False) or info.get("any_held", False):
+            return False
+        q = np.arctan2(obs[OBS_LAYOUT["sin_q"]], obs[OBS_LAYOUT["cos_q"]])
+        return self._q_home is None or bool(np.abs(q - self._q_home).max() > TOLERANCE)
+
+    def start(self, env: Any) -> None:
+        self._env = env
+        self._q_home = np.asarray(env.robosuite.robots[0].init_qpos, dtype=np.float64)
+        self._lifting = bool(env.data.site_xpos[env.refs.site_id][2] < CLEAR_Z)
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        e = self._env
+        q = np.arctan2(obs[OBS_LAYOUT["sin_q"]], obs[OBS_LAYOUT["cos_q"]])
+        target = self._q_home.copy()
+        if self._lifting:
+            if e.data.site_xpos[e.refs.site_id][2] >= CLEAR_Z:
+                self._lifting = False
+            else:  # lift first: shoulder and elbow only, the other joints held where they are
+                target = q.copy()
+                target[1] = q[1] - 0.3
+                target[3] = q[3] - 0.3
+        tau = KP * (target - q) - KD * obs[QDOT]
+        a = np.empty(8, dtype=np.float32)
+        a[:7] = np.clip(tau / e.torque_scale, -1.0, 1.0)
+        a[7] = OPEN
+        return a
+
+    def termination(self, obs: np.ndarray, info: Mapping[str, Any]) -> Optional[Reason]:
+        q = np.arctan2(obs[OBS_LAYOUT["sin_q"]], obs[OBS_LAYOUT["cos_q"]])
+        home = np.abs(q - self._q_home).max() < TOLERANCE and np.abs(obs[QDOT]).max() < 0.2
+        width = obs[GRIPPER_QPOS][0] - obs[GRIPPER_QPOS][1]
+        return Reason.SUCCESS if home and width > 2 * CLOSED_WIDTH else None
+
+
+register_option(OptionSpec(
+    "home", lambda p: HomeOption(),
+    flags=(Flag("home", succeeded, "home", "the arm went back to its home pose"),),
+    description="drive the empty arm back to its home pose (scripted joint PD), gripper open"))
