@@ -203,6 +203,13 @@ class PickPlaceEnv(gym.Env):
         b = self.robosuite.obj_body_id[self.robosuite.objects[objs.OBJECTS.index(name)].name]
         return np.concatenate([self.data.xpos[b], _xyzw(self.data.xquat[b])])
 
+    def manager_observation(self, last_choice: Optional[int], last_reason: Any, num_choices: int) -> np.ndarray:
+        """A multi-object task's manager input (`hrl.managers.multi_obs`): the hand, every object's pose, whether
+        it is placed and held, the selected object, the last choice and why it ended."""
+        from hrl.managers.multi_obs import multi_object_observation
+
+        return multi_object_observation(self, last_choice, last_reason, num_choices)
+
     # ------------------------------------------------------------------ state
     def p_pick(self) -> np.ndarray:
         """The grasp point P_pick (3,), m, from the current MuJoCo state."""

@@ -32,12 +32,13 @@ class HomeOption(Option):
     turn up until the grip site is at CLEAR_Z), then a joint-space PD drives every joint to its home angle.
 
     Initiation: the hand is empty and some joint is more than TOLERANCE from home. Termination: every joint
-    within TOLERANCE and slower than 0.2 rad/s (success). Budget: 120 steps (6 s).
+    within TOLERANCE and slower than 0.2 rad/s (success). Budget: 200 steps (10 s; from above the right bin it
+    takes 120-150).
     """
 
     name = "home"
 
-    def __init__(self, budget: int = 120) -> None:
+    def __init__(self, budget: int = 200) -> None:
         self.budget = budget
         self._env: Any = None
         self._q_home: Optional[np.ndarray] = None

@@ -488,10 +488,9 @@ class LearnedManager(Manager):
         last = history[-1] if history else None
         k = self.option_names.index(last.label) if last is not None else None
         if self.meta.get("observation", "single") == "multi":
-            from hrl.managers.multi_obs import multi_object_observation
-
-            x = multi_object_observation(self.env_ref, k, last.reason if last is not None else None,
-                                         self.num_options)
+            if self.env_ref is None:
+                raise RuntimeError("a multi-object manager needs the env: call bind(env) first (run_episode does)")
+            x = self.env_ref.manager_observation(k, last.reason if last is not None else None, self.num_options)
         else:
             x = manager_observation(obs, info, k, last.reason if last is not None else None, self.num_options)
         if x.shape[0] != self.meta["obs_dim"]:

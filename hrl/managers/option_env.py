@@ -145,10 +145,8 @@ class ManagerEnv:
         return self.observation()
 
     def observation(self) -> np.ndarray:
-        if self.multi:
-            from hrl.managers.multi_obs import multi_object_observation
-
-            return multi_object_observation(self.env.unwrapped, self.last_option, self.last_reason, self.num_options)
+        if self.multi:  # the env's own (`PickPlaceEnv.manager_observation`: every object's pose and state)
+            return self.env.unwrapped.manager_observation(self.last_option, self.last_reason, self.num_options)
         return manager_observation(self.obs, self.info, self.last_option, self.last_reason, self.num_options)
 
     def can_start(self) -> np.ndarray:

@@ -1,0 +1,248 @@
+"""The multi-object tasks: success is robosuite's own check; object-parameterized choices; PPO over (option, object)."""
+
+from __future__ import annotations
+
+from typing import Any, Mapping, Optional
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from options.base import Option, Reason
+
+
+def _put(env, name: str, xyz) -> None:
+    """Teleport object `name` (its free joint) to `xyz`, upright, at rest."""
+    rs = env.robosuite
+    obj = rs.objects[env.object_index(name)]
+    rs.sim.data.set_joint_qpos(obj.joints[0], np.concatenate([xyz, [1.0, 0.0, 0.0, 0.0]]))
+    rs.sim.data.set_joint_qvel(obj.joints[0], np.zeros(6))
+
+
+def _quarter_centre(env, name: str) -> np.ndarray:
+    """Centre of `name`'s quarter of the right bin, from the bin's pose and size (hand-computed, not robosuite's table):
+    milk x-low y-low, bread x-high y-low, cereal x-low y-high, can x-high y-high; at the height the object rests at
+    now in the left bin (both bins' floors are at the same height)."""
+    rs = env.robosuite
+    i = env.object_index(name)
+    x0, y0, _ = rs.bin2_pos
+    qx, qy = rs.bin_size[0] / 4, rs.bin_size[1] / 4
+    assert abs(rs.bin1_pos[2] - rs.bin2_pos[2]) < 1e-9
+    return np.array([x0 + (qx if i in (1, 3) else -qx), y0 + (qy if i in (2, 3) else -qy), env.object_pose(name)[2]])
+
+
+@pytest.fixture(scope="module")
+def sort_env():
+    import envs
+
+    env = envs.make("sort", seed=0)
+    env.reset(seed=0)
+    yield env
+    env.close()
+
+
+def test_sort_success_is_robosuites_check_all_placed_and_one_missing(sort_env):
+    import mujoco
+
+    env = sort_env
+    env.reset(seed=1)
+    for _ in range(20):  # settle: robosuite drops the objects from just above their resting height
+        env.step(np.zeros(8))
+    assert not env.all_placed() and not env.robosuite._check_success()
+    for o in env.objects:
+        _put(env, o, _quarter_centre(env, o))
+    mujoco.mj_forward(env.model, env.data)  # the hand stays at home, far from every object
+    assert env.robosuite._check_success() and env.all_placed()
+    assert env.placed_objects() == {o: True for o in env.objects}
+    obs, _, term, _, info = env.step(np.zeros(8))
+    assert info["all_placed"] and term  # the task terminates on it
+    _put(env, "can", _quarter_centre(env, "milk"))  # the can in the milk's quarter
+    mujoco.mj_forward(env.model, env.data)
+    assert not env.robosuite._check_success() and not env.all_placed()
+    assert env.placed_objects() == {"milk": True, "bread": True, "cereal": True, "can": False}
+
+
+def test_two_object_variant_clears_the_others_and_checks_only_its_objects():
+    import mujoco
+
+    import envs
+
+    env = envs.make("sort_can_bread", seed=0)
+    env.reset(seed=2)
+    for _ in range(20):
+        env.step(np.zeros(8))
+    rs = env.robosuite
+    for o in ("milk", "cereal"):  # out of the scene, as robosuite's single-object modes leave the others
+        assert env.object_pose(o)[2] > 5.0 or env.object_pose(o)[0] > 5.0
+    for o in env.objects:
+        _put(env, o, _quarter_centre(env, o))
+    mujoco.mj_forward(env.model, env.data)
+    assert env.all_placed() and not rs._check_success()  # robosuite's own all-four check needs all four
+    rs._check_success()
+    assert list(rs.objects_in_bins) == [0, 1, 0, 1]  # robosuite's per-object flags: bread and can
+    env.close()
+
+
+def test_select_shows_the_chosen_objects_slots_in_eq9(sort_env):
+    from envs.layout import OBS_LAYOUT, P_PICK
+
+    env = sort_env
+    env.reset(seed=3)
+    for o in env.objects:
+        env.select(o)
+        obs = env.last_obs
+        pose = env.object_pose(o)
+        rs = env.robosuite
+        # P_pick is the object's grasp point: within its body's extent of its centre
+        assert np.linalg.norm(obs[P_PICK][:2] - pose[:2]) < 0.06
+        centre = rs.target_bin_placements[env.object_index(o)][:2]
+        assert np.allclose(obs[OBS_LAYOUT["p_place"]][:2], centre, atol=rs.bin_size[0] / 4)
+    with pytest.raises(Exception, match="not in the sort task"):
+        env.select("apple")
+
+
+def test_choices_are_option_object_pairs_and_masks_follow_the_state(sort_env):
+    from hrl.episode import available, choices
+    from hrl.stack import build_options
+    from options.registry import build_options as by_name
+
+    env = sort_env
+    obs, info = env.reset(seed=4)
+    options = build_options() + by_name(["home"])
+    keys = choices(env, options)
+    assert keys == ["reach:milk", "reach:bread", "reach:cereal", "reach:can", "grasp", "place:milk",
+                    "place:bread", "place:cereal", "place:can", "release", "home"]
+    can = available(env, {o.name: o for o in options}, keys, obs, info)
+    assert all(can[f"reach:{o}"] for o in env.objects)  # nothing held, nothing placed
+    assert not any(can[f"place:{o}"] for o in env.objects) and not can["release"]
+    assert env.object_name == "milk"  # the selection is left as it was
+
+
+# ------------------------------------------------------------------ PPO over (option, object) on a fake env
+class FakeSortEnv(gym.Env):
+    """Two objects, a and b; each episode one of them (random, shown in the observation) lies on the other, so
+    the other can only be picked once it is gone. Picking the covered one first knocks both over: the
+    episode fails. `pick` on an object places it in one step (if it is free).
+    """
+
+    observation_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
+    action_space = gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
+
+    class _Spec:
+        multi_object = True
+
+    task_spec = _Spec()
+    objects = ("a", "b")
+
+    def __init__(self) -> None:
+        self.object_name = "a"
+        self.top = "a"
+        self.placed = {"a": False, "b": False}
+        self.knocked = False
+        self.t = 0
+
+    def _info(self) -> dict[str, Any]:
+        return {"object": self.object_name, "target_bin": 0, "object_held": False,
+                "object_placed": self.placed[self.object_name], "objects_placed": dict(self.placed),
+                "all_placed": all(self.placed.values()), "knocked": self.knocked}
+
+    def _obs(self) -> np.ndarray:
+        return np.array([self.top == "a", self.top == "b"], dtype=np.float32)
+
+    def select(self, name: str) -> None:
+        self.object_name = name
+        self.last_obs, self.last_info = self._obs(), self._info()
+
+    def manager_observation(self, last: Optional[int], reason: Any, k: int) -> np.ndarray:
+        return np.concatenate([self._obs(), [self.placed["a"], self.placed["b"]]]).astype(np.float32)
+
+    def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
+        rng = np.random.default_rng(seed)
+        self.top = "a" if rng.random() < 0.5 else "b"
+        self.placed = {"a": False, "b": False}
+        self.knocked, self.t, self.object_name = False, 0, "a"
+        self.last_obs, self.last_info = self._obs(), self._info()
+        return self.last_obs, self.last_info
+
+    def step(self, action):
+        self.t += 1
+        o = self.object_name
+        if o == self.top or self.placed[self.top]:
+            self.placed[o] = True
+        else:
+            self.knocked = True
+        info = self._info()
+        terminated = info["all_placed"] or self.knocked
+        self.last_obs, self.last_info = self._obs(), info
+        return self.last_obs, 0.0, terminated, (not terminated and self.t >= 10), info
+
+    def placed_objects(self) -> dict[str, bool]:
+        return dict(self.placed)
+
+    def all_placed(self) -> bool:
+        return all(self.placed.values())
+
+    def object_state(self) -> str:
+        return "placed" if self.placed[self.object_name] else ("toppled" if self.knocked else "upright")
+
+    def object_placed(self) -> bool:
+        return self.placed[self.object_name]
+
+
+class FakePick(Option):
+    name = "fake_pick"
+    budget = 3
+
+    def can_start(self, obs: np.ndarray, info: Mapping[str, Any]) -> bool:
+        return not info["object_placed"]
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        return np.zeros(1, dtype=np.float32)
+
+    def termination(self, obs: np.ndarray, info: Mapping[str, Any]) -> Optional[Reason]:
+        return Reason.SUCCESS if info["object_placed"] else Reason.FAILED
+
+
+class FakeWait(Option):
+    name = "fake_wait"
+    budget = 1
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        return np.zeros(1, dtype=np.float32)
+
+    def termination(self, obs: np.ndarray, info: Mapping[str, Any]) -> Optional[Reason]:
+        return Reason.SUCCESS
+
+
+@pytest.fixture
+def fake_pick_registered():
+    from options.registry import OptionSpec, register_option, unregister_option
+
+    register_option(OptionSpec("fake_pick", lambda p: FakePick(), object_parameterized=True), replace=True)
+    yield
+    unregister_option("fake_pick")
+
+
+def _success(manager, episodes: int = 60, seed: int = 10_000) -> float:
+    from hrl.episode import run_episode
+
+    env = FakeSortEnv()
+    return float(np.mean([run_episode(env, manager, [FakePick(), FakeWait()], seed=seed + s, max_decisions=4).object_placed
+                          for s in range(episodes)]))
+
+
+def test_ppo_over_option_object_pairs_learns_an_order_no_fixed_order_can(fake_pick_registered, tmp_path):
+    """The covering object must go first, and which one covers changes per episode: any fixed order places both
+    about half the time; PPO (rsl-rl) over the masked (option, object) choices learns to read the layout."""
+    from hrl.managers.fixed import FixedOrderManager
+    from hrl.managers.learned import LearnedManager, TrainManagerConfig, train_manager
+
+    fixed_ab = _success(FixedOrderManager(("a", "b"), ("fake_pick",), passes=1))
+    fixed_ba = _success(FixedOrderManager(("b", "a"), ("fake_pick",), passes=1))
+    assert 0.3 < fixed_ab < 0.7 and 0.3 < fixed_ba < 0.7 and abs(fixed_ab + fixed_ba - 1) < 1e-9
+    cfg = TrainManagerConfig(iterations=40, num_envs=4, num_steps_per_env=8, seed=0, run_dir=str(tmp_path / "m"),
+                             hidden_dims=(32,), learning_rate=3e-3, progress=False)
+    res = train_manager(cfg, make_copy=lambda i: (FakeSortEnv(), [FakePick(), FakeWait()]))
+    m = LearnedManager(res.checkpoint)
+    assert m.option_names == ["fake_pick:a", "fake_pick:b", "fake_wait"]
+    assert _success(m) >= 0.95
