@@ -362,6 +362,7 @@ class PickPlaceEnv(gym.Env):
                 "objects_placed": placed,
                 "all_placed": all(placed.values()),
                 "any_held": any(self.held_objects().values()),
+                "object_upright": self.object_rest_state(self.data) in ("upright", "moving"),
             }
         return {
             "object": self.object_name,

@@ -96,6 +96,7 @@ class Task:
         success: the task's success criterion (for tables), checked on the env.
         horizon: control steps (1/20 s) per episode.
         options: the option sequence a fixed manager runs per object (registered option names).
+        manager_options: the options a learned manager chooses among (None: `options`).
         reward_terms: the named reward terms of the step info's "reward_terms" (Eq. 12-18; opt-in extras).
         description: one line for `--help` and docs.
     """
@@ -108,6 +109,8 @@ class Task:
     success: Success
     horizon: int
     options: tuple[str, ...] = ("reach", "grasp", "place", "release")
+    manager_options: Optional[tuple[str, ...]] = None
+    """The options a learned manager chooses among (None: `options`); `sort` uses (pick_place, object) pairs."""
     reward_terms: tuple[str, ...] = ("r_x", "r_y", "r_z", "r_energy")
     description: str = ""
 
@@ -157,6 +160,7 @@ def sort_task(objects: tuple[str, ...] = ALL_OBJECTS) -> Task:
         objects=tuple(objects), start="home", goal=goal_pick_then_place,
         termination=lambda env, info: bool(info["all_placed"]), success=all_placed,
         horizon=SORT_STEPS_PER_OBJECT * len(objects), options=("home", "reach", "grasp", "place", "release"),
+        manager_options=("pick_place",),
         description=f"sort {', '.join(objects)} from the left bin each into its quarter of the right bin")
 
 

@@ -74,3 +74,17 @@ def load_options(reach: Optional[Path], place: Optional[Path], reach_recovery: O
     if reach_policy is not None and reach_recovery is not None:
         reach_policy = ByStartPose(reach_policy, load_policy(reach_recovery, "reach"))
     return build_options(reach_policy, None if place is None else load_policy(place, "place"))
+
+
+def task_options(task: Any, reach: Optional[Path], place: Optional[Path], reach_recovery: Optional[Path] = None,
+                 learned: bool = False) -> list:
+    """The option list a manager runs on `task` (an `envs.tasks.Task`): reach, grasp, place, release with these
+    checkpoints (None: scripted), the task's other options (home for sort), or, for a learned manager on a task
+    with `manager_options`, those (pick_place for sort), built from the same options."""
+    from options.registry import build_options
+
+    options = list(load_options(reach, place, reach_recovery))
+    options += build_options([n for n in task.options if n not in {o.name for o in options}])
+    if learned and task.manager_options:
+        return build_options(task.manager_options, built=options)
+    return options

@@ -130,6 +130,8 @@ def run_episode(
     manager.reset()
     for _ in range(max_decisions):
         can = available(env, by_name, keys, obs, info)
+        if multi and not any(can.values()):
+            break  # nothing can start any more (multi-object tasks)
         k = manager.choose(obs, info, can, res.options)
         if k is None:
             break

@@ -13,7 +13,7 @@ from typing import Any, Mapping, Optional
 import numpy as np
 
 from envs.layout import GRIPPER_QPOS, OBS_LAYOUT, QDOT
-from envs.scripted import OPEN
+from envs.scripted import OPEN, pd_action
 from envs.start_states import CLOSED_WIDTH
 from options.base import Option, Reason
 from options.registry import Flag, OptionSpec, register_option, succeeded
@@ -25,11 +25,17 @@ KD: float = 10.0
 TOLERANCE: float = 0.1
 #: The hand rises to this grip-site height (m) before it crosses, so it clears the bins' walls and the objects.
 CLEAR_Z: float = 1.05
+#: First of all the hand rises this far (m) straight up (operational-space PD, at most RISE_STEPS steps): a
+#: release ends as soon as the object is in its bin, with the fingers still beside it.
+RISE: float = 0.1
+RISE_STEPS: int = 30
 
 
 class HomeOption(Option):
-    """Back to robosuite's home pose (`robot.init_qpos`), gripper open: the hand rises first (shoulder and elbow
-    turn up until the grip site is at CLEAR_Z), then a joint-space PD drives every joint to its home angle.
+    """Back to robosuite's home pose (`robot.init_qpos`), gripper open: the hand rises RISE straight up, then three
+    joint-space PD phases: the hand rises (shoulder and elbow turn up until the grip site is at CLEAR_Z), the base turns alone to its home angle
+    (the hand swings round at that height), then every joint goes to its home angle. Driving all joints at once
+    from above the right bin swept the hand through the left bin's tall objects (the cereal, the milk).
 
     Initiation: the hand is empty and some joint is more than TOLERANCE from home. Termination: every joint
     within TOLERANCE and slower than 0.2 rad/s (success). Budget: 200 steps (10 s; from above the right bin it
@@ -52,19 +58,36 @@ class HomeOption(Option):
     def start(self, env: Any) -> None:
         self._env = env
         self._q_home = np.asarray(env.robosuite.robots[0].init_qpos, dtype=np.float64)
-        self._lifting = bool(env.data.site_xpos[env.refs.site_id][2] < CLEAR_Z)
+        p = env.data.site_xpos[env.refs.site_id]
+        self._up = p + np.array([0.0, 0.0, RISE])
+        self._rising, self._t = True, 0
+        self._lifting = bool(p[2] < CLEAR_Z)
+        self._turning = True
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         e = self._env
         q = np.arctan2(obs[OBS_LAYOUT["sin_q"]], obs[OBS_LAYOUT["cos_q"]])
         target = self._q_home.copy()
+        p = e.data.site_xpos[e.refs.site_id]
+        if self._rising:  # straight up off the object just released, before any joint swings the hand sideways
+            if p[2] >= self._up[2] - 0.02 or self._t >= RISE_STEPS:
+                self._rising = False
+            else:
+                self._t += 1
+                return pd_action(e.model, e.data, e.refs, self._up, e.torque_scale, None, gripper=OPEN)
         if self._lifting:
-            if e.data.site_xpos[e.refs.site_id][2] >= CLEAR_Z:
+            if p[2] >= CLEAR_Z:
                 self._lifting = False
             else:  # lift first: shoulder and elbow only, the other joints held where they are
                 target = q.copy()
                 target[1] = q[1] - 0.3
                 target[3] = q[3] - 0.3
+        if not self._lifting and self._turning:
+            if abs(q[0] - self._q_home[0]) < TOLERANCE:
+                self._turning = False
+            else:  # then the base alone: the hand swings round at the height it rose to
+                target = q.copy()
+                target[0] = self._q_home[0]
         tau = KP * (target - q) - KD * obs[QDOT]
         a = np.empty(8, dtype=np.float32)
         a[:7] = np.clip(tau / e.torque_scale, -1.0, 1.0)

@@ -69,6 +69,9 @@ class OptionSpec:
     object_parameterized: bool = False
     flags: tuple[Flag, ...] = field(default_factory=tuple)
     description: str = ""
+    parts: tuple[str, ...] = ()
+    """For an option made of other options (`options.sequence`): their names; `build` then receives the built
+    parts (a list of `Option`) instead of a policy."""
 
 
 _REGISTRY: dict[str, OptionSpec] = {}
@@ -133,19 +136,29 @@ def option_spec(name: str) -> OptionSpec:
         raise UserError(f"no option named {name!r}; registered options: {', '.join(_REGISTRY)}") from None
 
 
-def build_options(names: Sequence[str], policies: Optional[Mapping[str, Optional[Callable]]] = None) -> list[Option]:
+def build_options(names: Sequence[str], policies: Optional[Mapping[str, Optional[Callable]]] = None,
+                  built: Sequence[Option] = ()) -> list[Option]:
     """The options `names`, built in that order; `policies[name]` is handed to trained options (None or
-    missing: their scripted fallback). A policy for an option that takes none is a UserError."""
+    missing: their scripted fallback). A policy for an option that takes none is a UserError. An option made of
+    parts gets them from `built` (options already built, e.g. with trained policies) where there, else built here."""
     policies = dict(policies or {})
+    have = {o.name: o for o in built}
     out = []
     for name in names:
         spec = option_spec(name)
+        if spec.parts:
+            missing = [p for p in spec.parts if p not in have]
+            have.update({o.name: o for o in build_options(missing, {k: policies.get(k) for k in missing if policies.get(k)})})
+            out.append(spec.build([have[p] for p in spec.parts]))
+            continue
         policy = policies.pop(name, None)
         if policy is not None and not spec.trained:
             raise UserError(f"option {name!r} runs no trained policy, but one was given for it")
         out.append(spec.build(policy))
-    if policies:
-        raise UserError(f"policies given for option(s) {sorted(policies)} that are not in {list(names)}")
+    used = {p for n in names for p in option_spec(n).parts}
+    extra = set(policies) - used
+    if extra:
+        raise UserError(f"policies given for option(s) {sorted(extra)} that are not in {list(names)}")
     return out
 
 

@@ -118,7 +118,6 @@ def main(args: argparse.Namespace) -> int:
 def _run(name: str, args: argparse.Namespace, reach_ck, place_ck, perturbations, recovery_ck=None) -> dict:
     """Episodes seed, seed+1, ... with manager `name`; the same seeds (and perturbation draws) for every manager."""
     import envs
-    from hrl.defaults import load_options
     from hrl.episode import run_episode
     from hrl.managers import FixedManager, RetryManager
     from hrl.metrics import summarize
@@ -126,12 +125,12 @@ def _run(name: str, args: argparse.Namespace, reach_ck, place_ck, perturbations,
     from hrl.progress import progress
 
     from envs.tasks import get_task
+    from hrl.defaults import task_options
     from hrl.episode import choices
-    from options.registry import build_options
 
     task = get_task(args.task)
-    options = load_options(reach_ck, place_ck, recovery_ck)  # a bad checkpoint fails before the env is built
-    options += build_options([n for n in task.options if n not in {o.name for o in options}])
+    # a bad checkpoint fails before the env is built
+    options = task_options(task, reach_ck, place_ck, recovery_ck, learned=name == "learned")
     env = envs.make(task.name, seed=args.seed, object=args.object)
     env, options = apply_perturbations(env, options, perturbations, seed=args.seed)
     if name == "learned":

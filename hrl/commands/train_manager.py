@@ -19,6 +19,9 @@ HELP = "train the learned manager over the options with PPO (rsl-rl); checkpoint
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--task", default="pick_place",
+                   help="the task (envs.tasks): pick_place (default), or sort (all four objects), sort_can_bread, "
+                        "sort_cereal_milk: the manager then chooses (option, object) pairs, e.g. reach:can")
     p.add_argument("--iterations", type=int, default=50, help="PPO iterations (with --resume: this many more; default 50)")
     p.add_argument("--num-envs", type=int, default=2, help="pick_place envs stepped in turn (default 2)")
     p.add_argument("--steps-per-env", type=int, default=16,
@@ -39,7 +42,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--place-checkpoint", default=None, metavar="PATH",
                    help="place policy (default: the shipped hrl/assets/place.pt, else scripted)")
     p.add_argument("--object", default=None, help="fix the object: milk, bread, cereal or can (default: random)")
-    p.add_argument("--max-decisions", type=int, default=10, help="decisions per episode before a time-out (default 10)")
+    p.add_argument("--max-decisions", type=int, default=None,
+                   help="decisions per episode before a time-out (default 10; 3 per object in a multi-object task, where each "
+                        "decision is a whole pick_place)")
+    p.add_argument("--step-cost", type=float, default=None,
+                   help="reward cost per low-level control step (default 0.001; 0.0002 in a multi-object task, whose "
+                        "episodes run about 1,400 steps)")
     p.add_argument("--mask-invalid", action=argparse.BooleanOptionalAction, default=True,
                    help="mask options that cannot start out of the policy (default on); with --no-mask-invalid they "
                         "may be chosen and fail at once with a small penalty")
@@ -55,8 +63,19 @@ def main(args: argparse.Namespace) -> int:
 
     if args.iterations < 1 or args.num_envs < 1 or args.steps_per_env < 1:
         raise UserError("--iterations, --num-envs and --steps-per-env must each be at least 1")
+    from envs.tasks import get_task
+
+    task = get_task(args.task)
+    if task.multi_object and (args.object is not None or args.perturb):
+        raise UserError(f"--object and --perturb are for single-object tasks; {task.name} has {', '.join(task.objects)}")
+    if args.max_decisions is None:  # a multi-object task's manager chooses whole pick_place options: 3 per object
+        args.max_decisions = 3 * len(task.objects) if task.multi_object else 10
+    if args.step_cost is None:
+        args.step_cost = 0.0002 if task.multi_object else 0.001
     if args.max_decisions < 1:
         raise UserError("--max-decisions must be at least 1")
+    if args.step_cost < 0:
+        raise UserError("--step-cost is a cost: give a value >= 0")
     perturb = tuple(str(p) for p in parse_perturbs(args.perturb))  # a bad value is a ValueError with the valid forms
     reach_ck = _option_checkpoint("reach", args.reach_checkpoint, args.scripted)
     place_ck = _option_checkpoint("place", args.place_checkpoint, args.scripted)
@@ -70,11 +89,11 @@ def main(args: argparse.Namespace) -> int:
 
     cfg = TrainManagerConfig(
         iterations=args.iterations, num_envs=args.num_envs, num_steps_per_env=args.steps_per_env, seed=args.seed,
-        run_dir=args.run_dir, resume=args.resume, object=args.object, perturb=perturb,
+        run_dir=args.run_dir, resume=args.resume, task=task.name, object=args.object, perturb=perturb,
         reach_checkpoint=None if reach_ck is None else str(reach_ck),
         place_checkpoint=None if place_ck is None else str(place_ck),
         reach_recovery_checkpoint=None if recovery_ck is None else str(recovery_ck),
-        env=ManagerEnvConfig(max_decisions=args.max_decisions, mask_invalid=args.mask_invalid),
+        env=ManagerEnvConfig(max_decisions=args.max_decisions, mask_invalid=args.mask_invalid, step_cost=args.step_cost),
         num_mini_batches=min(4, args.num_envs * args.steps_per_env),
     )
     res = train_manager(cfg)
@@ -88,7 +107,8 @@ def main(args: argparse.Namespace) -> int:
          f"--place-checkpoint {place_ck}" if place_ck else "",
          "--scripted" if reach_ck is None and place_ck is None else ""]
     ).strip()
-    print(f"evaluate:   hrl run --manager learned --manager-checkpoint {res.checkpoint} {same}".rstrip())
+    task_flag = f" --task {task.name}" if task.name != "pick_place" else ""
+    print(f"evaluate:   hrl run{task_flag} --manager learned --manager-checkpoint {res.checkpoint} {same}".rstrip())
     return 0
 
 

@@ -178,12 +178,14 @@ def real_copy_factory(cfg: TrainManagerConfig) -> CopyFactory:
 
     def make(i: int) -> tuple[Any, Sequence[Option]]:
         import envs
-        from hrl.defaults import load_options
         from hrl.perturb import apply_perturbations, parse_perturbs
 
+        from hrl.defaults import task_options
+
         env = envs.make(cfg.task, seed=cfg.seed + i, object=cfg.object)
-        options = load_options(*(None if c is None else Path(c) for c in
-                                 (cfg.reach_checkpoint, cfg.place_checkpoint, cfg.reach_recovery_checkpoint)))
+        options = task_options(env.task_spec, *(None if c is None else Path(c) for c in
+                                                (cfg.reach_checkpoint, cfg.place_checkpoint,
+                                                 cfg.reach_recovery_checkpoint)), learned=True)
         return apply_perturbations(env, options, parse_perturbs(cfg.perturb), seed=cfg.seed + i)
 
     return make

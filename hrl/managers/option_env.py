@@ -117,11 +117,11 @@ class ManagerEnv:
     def __init__(self, env: Any, options: Sequence[Option], cfg: ManagerEnvConfig = ManagerEnvConfig()) -> None:
         from hrl.episode import choices
 
-        if len(options) < 2:
-            raise ValueError(f"a manager needs at least 2 options to choose from, got {len(options)}")
         self.env, self.options, self.cfg = env, list(options), cfg
         self._by_name = {o.name: o for o in self.options}
         self.choices: list[str] = choices(env, self.options)
+        if len(self.choices) < 2:
+            raise ValueError(f"a manager needs at least 2 choices, got {self.choices}")
         self.multi = bool(getattr(getattr(env.unwrapped, "task_spec", None), "multi_object", False))
         self.num_options = len(self.choices)
         self._placed = 0
@@ -186,6 +186,8 @@ class ManagerEnv:
         if placed:
             reward += self.cfg.success_reward
         terminated = placed or r.terminated
+        if self.multi and not terminated and not self.can_start().any():
+            terminated = True  # nothing can start any more (the rest toppled or out of reach): no decision helps
         truncated = not terminated and (r.truncated or self.decisions >= self.cfg.max_decisions)
         return Decision(reward, terminated, truncated, r, valid)
 
