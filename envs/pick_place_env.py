@@ -121,6 +121,8 @@ class PickPlaceEnv(gym.Env):
         #: robosuite object index (its object_id and target bin) of each object of a multi-object task.
         self._task_ids: tuple[int, ...] = tuple(objs.OBJECTS.index(o) for o in (self.task_spec.objects or ()))
         self._active: int = self._task_ids[0] if self._task_ids else 0
+        #: robosuite's home pose of the arm (rad), for info["home_error"] in multi-object tasks
+        self._q_home = np.asarray(self.robosuite.robots[0].init_qpos, dtype=np.float64)
 
     # ------------------------------------------------------------------ references
     def _setup_refs(self) -> None:
@@ -363,6 +365,7 @@ class PickPlaceEnv(gym.Env):
                 "all_placed": all(placed.values()),
                 "any_held": any(self.held_objects().values()),
                 "object_upright": self.object_rest_state(self.data) in ("upright", "moving"),
+                "home_error": float(np.abs(self.data.qpos[self.refs.qpos_idx] - self._q_home).max()),
             }
         return {
             "object": self.object_name,

@@ -97,6 +97,7 @@ class Task:
         horizon: control steps (1/20 s) per episode.
         options: the option sequence a fixed manager runs per object (registered option names).
         manager_options: the options a learned manager chooses among (None: `options`).
+        order: the order in which a fixed manager takes the objects (None: `objects`).
         reward_terms: the named reward terms of the step info's "reward_terms" (Eq. 12-18; opt-in extras).
         description: one line for `--help` and docs.
     """
@@ -111,6 +112,8 @@ class Task:
     options: tuple[str, ...] = ("reach", "grasp", "place", "release")
     manager_options: Optional[tuple[str, ...]] = None
     """The options a learned manager chooses among (None: `options`); `sort` uses (pick_place, object) pairs."""
+    order: Optional[tuple[str, ...]] = None
+    """The order in which a fixed manager takes the objects (None: `objects`)."""
     reward_terms: tuple[str, ...] = ("r_x", "r_y", "r_z", "r_energy")
     description: str = ""
 
@@ -153,6 +156,12 @@ def get_task(name: str) -> Task:
         raise UserError(f"unknown task {name!r}; choose one of {', '.join(TASKS)}") from None
 
 
+#: The fixed manager's order in `sort`: the cereal first (the tallest box, the one most often knocked over by the
+#: hand reaching for a neighbour or carrying past it), then the milk; chosen on validation seeds 1000-1059
+#: (docs/EXPERIMENTS.md), over robosuite's order milk, bread, cereal, can.
+SORT_ORDER: tuple[str, ...] = ("cereal", "milk", "can", "bread")
+
+
 def sort_task(objects: tuple[str, ...] = ALL_OBJECTS) -> Task:
     """robosuite's PickPlace with `objects` in the left bin at once; success: every one in its own bin."""
     return Task(
@@ -160,7 +169,7 @@ def sort_task(objects: tuple[str, ...] = ALL_OBJECTS) -> Task:
         objects=tuple(objects), start="home", goal=goal_pick_then_place,
         termination=lambda env, info: bool(info["all_placed"]), success=all_placed,
         horizon=SORT_STEPS_PER_OBJECT * len(objects), options=("home", "reach", "grasp", "place", "release"),
-        manager_options=("pick_place",),
+        manager_options=("pick_place",), order=tuple(o for o in SORT_ORDER if o in objects),
         description=f"sort {', '.join(objects)} from the left bin each into its quarter of the right bin")
 
 

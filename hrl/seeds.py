@@ -20,6 +20,17 @@ TABLE_OFFSETS: dict[str, int] = {"table1_reach": 0, "table2_fixed": 100_000, "le
 VALIDATION: dict[str, int] = {"reach": 0, "pipeline": 20_000, "pipeline_drop": 10_000}
 
 
+#: Test seeds of the multi-object tables (issue 17), above every trial's block: the fixed and learned rows of a
+#: task share their episodes (a like-for-like row), each task and the clutter measurement have their own.
+SORT_BASE: int = TEST_BASE + 50 * TRIAL_STRIDE
+SORT_OFFSETS: dict[str, int] = {"sort": 0, "sort_can_bread": 100_000, "sort_cereal_milk": 200_000, "clutter": 300_000}
+
+
+def sort_seed(table: str) -> int:
+    """The first reset seed of a multi-object table (`hrl run --task T --seed`)."""
+    return SORT_BASE + SORT_OFFSETS[table]
+
+
 def table_seed(trial: int, table: str) -> int:
     """The first reset seed of `table` for trial `trial` (`hrl run --seed`; for `hrl eval-option --seed`
     subtract nothing: its reset seeds are EVAL_SEED_OFFSET + seed + e, still in the test range).

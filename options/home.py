@@ -52,6 +52,8 @@ class HomeOption(Option):
     def can_start(self, obs: np.ndarray, info: Mapping[str, Any]) -> bool:
         if info.get("object_held", False) or info.get("any_held", False):
             return False
+        if "home_error" in info:  # multi-object tasks: the largest joint error from home (rad)
+            return bool(info["home_error"] > TOLERANCE)
         q = np.arctan2(obs[OBS_LAYOUT["sin_q"]], obs[OBS_LAYOUT["cos_q"]])
         return self._q_home is None or bool(np.abs(q - self._q_home).max() > TOLERANCE)
 

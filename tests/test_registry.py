@@ -120,3 +120,21 @@ def test_tasks_are_data_looked_up_by_name():
         envs.make("sort", object="can")
     with pytest.raises(ValueError, match="objects must be distinct"):
         Task("bad", ("can", "can"), "home", goal_pick, on_info("reach_eq20"), eq20, 10)
+
+
+def test_options_use_only_the_documented_env_interface(pick_can):
+    """Every `env.X` the option modules touch is in `envs.protocol.OptionEnv` (or gymnasium's API), and a real
+    env satisfies the protocol."""
+    import re
+
+    from envs.protocol import OptionEnv
+
+    allowed = set(OptionEnv.__annotations__) | {n for n in dir(OptionEnv) if not n.startswith("_")}
+    allowed |= {"step", "reset", "unwrapped"}
+    used = set()
+    for path in (ROOT / "options").glob("*.py"):
+        code = re.sub(r'""".*?"""', "", path.read_text(), flags=re.S)  # not the docstrings
+        used |= set(re.findall(r"\b(?:env|e|self\._env|self\.env)\.([A-Za-z_]\w*)", code))
+    assert used and used <= allowed, used - allowed
+    pick_can.reset(seed=0)
+    assert isinstance(pick_can.unwrapped, OptionEnv)

@@ -246,3 +246,70 @@ def test_ppo_over_option_object_pairs_learns_an_order_no_fixed_order_can(fake_pi
     m = LearnedManager(res.checkpoint)
     assert m.option_names == ["fake_pick:a", "fake_pick:b", "fake_wait"]
     assert _success(m) >= 0.95
+
+
+def test_pick_place_option_runs_its_parts_and_puts_one_object_in_its_bin(sort_env):
+    from hrl.defaults import SHIPPED, task_options
+    from options.runner import run_option
+
+    env = sort_env
+    (pp,) = task_options(env.task_spec, SHIPPED["reach"], SHIPPED["place"], SHIPPED["reach_recovery"], learned=True)
+    assert pp.name == "pick_place" and [p.name for p in pp.parts] == ["home", "reach", "grasp", "place", "release"]
+    env.reset(seed=5)
+    env.select("bread")
+    r = run_option(env, pp, env.last_obs, env.last_info)
+    # robosuite's own check, not the option's word for it
+    rs = env.robosuite
+    rs._check_success()
+    assert r.reason is Reason.SUCCESS and rs.objects_in_bins[env.object_index("bread")] == 1
+    assert [t[0] for t in pp.trace] == ["reach", "grasp", "place", "release"]  # home skipped: it starts at home
+    env.select("bread")
+    assert not pp.can_start(env.last_obs, env.last_info)  # it is in its bin now
+
+
+def test_hrl_run_sort_prints_per_object_rates(tmp_path, capsys):
+    import json
+
+    from hrl.cli import main
+
+    out = tmp_path / "r.json"
+    assert main(["run", "--task", "sort_can_bread", "--episodes", "1", "--seed", "5", "--json", str(out)]) == 0
+    d = json.loads(out.read_text())
+    assert d["task"] == "sort_can_bread" and set(d["objects"]) == {"can", "bread"}
+    assert "per object (multi-object task)" in capsys.readouterr().out
+    assert main(["run", "--task", "sort", "--object", "can", "--episodes", "1"]) == 2
+
+
+def test_fixed_order_manager_moves_on_after_a_failure_and_comes_back_once():
+    from hrl.managers.fixed import FixedOrderManager
+    from options.runner import OptionResult
+
+    def res(label: str, why: Reason) -> OptionResult:
+        opt, _, obj = label.partition(":")
+        return OptionResult(opt, why, 5, 0.0, np.zeros(52, np.float32), {}, object=obj or None)
+
+    m = FixedOrderManager(("a", "b"), ("home", "reach", "grasp", "place", "release"), passes=2)
+    ok, fail = Reason.SUCCESS, Reason.FAILED
+    every = {c: True for c in ("reach:a", "reach:b", "grasp", "place:a", "place:b", "release", "home")}
+    at_home = dict(every, home=False)
+    h: list = []
+    info = {"objects_placed": {"a": False, "b": False}}
+    assert m.choose(None, info, at_home, h) == "reach:a"  # home skipped: it cannot start at home
+    h.append(res("reach:a", ok))
+    assert m.choose(None, info, every, h) == "grasp"
+    h.append(res("grasp", ok))
+    assert m.choose(None, info, every, h) == "place:a"
+    h.append(res("place:a", Reason.TIMEOUT))  # still holding a: release first, then on to b
+    assert m.choose(None, dict(info, any_held=True), every, h) == "release"
+    h.append(res("release", fail))
+    assert m.choose(None, info, every, h) == "home"  # b's turn starts with home
+    h.append(res("home", Reason.TIMEOUT))  # home is optional: b's sequence goes on
+    assert m.choose(None, info, every, h) == "reach:b"
+    for label in ("reach:b", "grasp", "place:b", "release"):
+        h.append(res(label, ok))
+        nxt = m.choose(None, {"objects_placed": {"a": False, "b": label == "release"}}, every, h)
+    assert nxt == "home"  # second pass: back to a, the one not in its bin
+    h.append(res("home", ok))
+    assert m.choose(None, {"objects_placed": {"a": False, "b": True}}, every, h) == "reach:a"
+    h.append(res("reach:a", fail))
+    assert m.choose(None, {"objects_placed": {"a": False, "b": True}}, every, h) is None  # two passes done

@@ -141,7 +141,8 @@ def _run(name: str, args: argparse.Namespace, reach_ck, place_ck, perturbations,
     elif task.multi_object:
         from hrl.managers.fixed import FixedOrderManager
 
-        manager, max_decisions = FixedOrderManager(env.unwrapped.objects, task.options), 12 * len(task.objects)
+        manager = FixedOrderManager(task.order or env.unwrapped.objects, task.options)
+        max_decisions = 12 * len(task.objects)
     elif name == "retry":
         manager, max_decisions = RetryManager(), 10  # the learned manager's limit, for a like-for-like row
     else:
