@@ -12,6 +12,16 @@ SHIPPED = {"reach": ASSETS / "reach.pt", "place": ASSETS / "place.pt", "manager"
            "reach_recovery": ASSETS / "reach_recovery.pt"}
 
 
+#: The learned manager shipped for each task (`hrl run --task T --manager learned` without a checkpoint).
+SHIPPED_MANAGERS = {"pick_place": ASSETS / "manager.pt", "sort": ASSETS / "sort_manager.pt"}
+
+
+def shipped_manager(task: str) -> Optional[Path]:
+    """The shipped learned manager of `task`, or None where none is shipped."""
+    p = SHIPPED_MANAGERS.get(task)
+    return p if p is not None and p.is_file() else None
+
+
 def shown(path: Optional[Path]) -> str:
     """How a checkpoint is named in output and results: relative to the working folder, or 'scripted'."""
     if path is None:

@@ -313,3 +313,14 @@ def test_fixed_order_manager_moves_on_after_a_failure_and_comes_back_once():
     assert m.choose(None, {"objects_placed": {"a": False, "b": True}}, every, h) == "reach:a"
     h.append(res("reach:a", fail))
     assert m.choose(None, {"objects_placed": {"a": False, "b": True}}, every, h) is None  # two passes done
+
+
+def test_the_shipped_sort_manager_chooses_among_pick_place_pairs():
+    from hrl.defaults import shipped_manager
+    from hrl.managers.learned import LearnedManager
+
+    path = shipped_manager("sort")
+    assert path is not None and path.name == "sort_manager.pt"
+    m = LearnedManager(path)
+    assert m.option_names == ["pick_place:milk", "pick_place:bread", "pick_place:cereal", "pick_place:can"]
+    assert m.meta["observation"] == "multi" and m.meta["task"] == "sort"

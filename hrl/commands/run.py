@@ -83,13 +83,16 @@ def main(args: argparse.Namespace) -> int:
     parse_size(args.camera_size)
     if args.fps <= 0 or args.fps > 20:
         raise UserError(f"--fps must be in (0, 20] (the control rate is 20 Hz), got {args.fps}")
-    from hrl.defaults import SHIPPED
 
     if "learned" in managers and args.manager_checkpoint is None:
-        if not SHIPPED["manager"].is_file():
-            raise UserError("--manager learned needs --manager-checkpoint PATH (a model_<iteration>.pt of "
-                            "`hrl train-manager`, or its run folder); none is shipped in hrl/assets")
-        args.manager_checkpoint = str(SHIPPED["manager"])
+        from hrl.defaults import shipped_manager
+
+        shipped = shipped_manager(task.name)
+        if shipped is None:
+            raise UserError(f"--manager learned needs --manager-checkpoint PATH (a model_<iteration>.pt of "
+                            f"`hrl train-manager --task {task.name}`, or its run folder); none is shipped for "
+                            f"the {task.name} task in hrl/assets")
+        args.manager_checkpoint = str(shipped)
     if args.manager_checkpoint is not None and "learned" not in managers:
         raise UserError("--manager-checkpoint is only used with --manager learned")
     from hrl.defaults import resolve_checkpoint
