@@ -49,9 +49,6 @@ def validate(task: str, object: Optional[str], overrides: dict[str, Any]) -> Non
     """Raise ValueError for an unknown task, object or override, naming the valid choices."""
     if task not in TASKS:
         raise UserError(f"unknown task {task!r}; choose one of {', '.join(TASKS)}")
-    if object is not None and TASKS[task].multi_object:
-        raise UserError(f"the {task} task has all its objects in the scene ({', '.join(TASKS[task].objects)}); "
-                        "--object fixes the object of a single-object task")
     if object is not None and object not in OBJECTS:
         raise UserError(f"unknown object {object!r}; choose one of {', '.join(OBJECTS)} (or None for random)")
     bad = sorted(set(overrides) - set(_OVERRIDES))

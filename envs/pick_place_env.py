@@ -83,8 +83,8 @@ class PickPlaceEnv(gym.Env):
         self.task_spec: Task = task if isinstance(task, Task) else get_task(task)
         self.task = self.task_spec.name
         if self.task_spec.multi_object and object is not None:
-            raise UserError(f"the {self.task} task has its objects ({', '.join(self.task_spec.objects)}); "
-                            "`object` fixes the object of a single-object task")
+            raise UserError(f"the {self.task} task has all its objects in the scene "
+                            f"({', '.join(self.task_spec.objects)}); `object` fixes the object of a single-object task")
         self.fixed_object = object
         #: Episode length in control steps: 300 for reach and place (section 6); pick_place chains
         #: reach, grasp, place and release, so it gets PICK_PLACE_HORIZON (`envs.tasks`).
@@ -173,7 +173,7 @@ class PickPlaceEnv(gym.Env):
             self._setup_object()
         if not self._needs_reset:
             obs = self.observe()
-            self.last_obs, self.last_info = obs, self._info(obs, self.object_held())
+            self.last_obs, self.last_info = obs, self._info(obs)
 
     def object_index(self, name: str) -> int:
         """robosuite's index of object `name` (its object_id and target bin)."""
@@ -349,9 +349,13 @@ class PickPlaceEnv(gym.Env):
         mujoco.mj_copyData(self.data, self.model, d)
         rs.robots[0].gripper["right"].current_action = grip.copy()
 
-    def _info(self, obs: np.ndarray, held: bool) -> dict[str, Any]:
+    def _info(self, obs: np.ndarray) -> dict[str, Any]:
+        """The step info for observation `obs` of the current state; `object_held` is robosuite's grasp check
+        on the selected object (among several objects, from the one check of every object)."""
         p_ee, p_pick = obs[P_EE], obs[P_PICK]
         if self.task_spec.multi_object:
+            hs = self.held_objects()
+            held = hs[self.object_name]
             placed = self.placed_objects()
             return {
                 "object": self.object_name,
@@ -363,10 +367,11 @@ class PickPlaceEnv(gym.Env):
                 "object_in_hand": bool(np.linalg.norm(p_ee - p_pick) < DROP_DISTANCE),
                 "objects_placed": placed,
                 "all_placed": all(placed.values()),
-                "any_held": any(self.held_objects().values()),
+                "any_held": any(hs.values()),
                 "object_upright": self.object_rest_state(self.data) in ("upright", "moving"),
                 "home_error": float(np.abs(self.data.qpos[self.refs.qpos_idx] - self._q_home).max()),
             }
+        held = self.object_held()
         return {
             "object": self.object_name,
             "target_bin": self.target_bin,
@@ -384,8 +389,8 @@ class PickPlaceEnv(gym.Env):
         self.advance(a)
         self._t += 1
         obs = self.observe()
-        held = self.object_held()
-        info = self._info(obs, held)
+        info = self._info(obs)
+        held = info["object_held"]
         p_goal, weights = self.goal(held)
         forces = energy_forces(self.data.actuator_force, self._arm_act_idx, self._finger_act_idx)
         terms = reward_terms(obs[P_EE], p_goal, forces, weights)
@@ -441,7 +446,7 @@ class PickPlaceEnv(gym.Env):
         self._needs_reset = False
         self._mark_start()  # where the start-state producer left the hand
         obs = self.observe()
-        info = self._info(obs, self.object_held())
+        info = self._info(obs)
         #: The latest observation and info, for option runners that start mid-episode.
         self.last_obs, self.last_info = obs, info
         return obs, info

@@ -68,13 +68,30 @@ def _shown(r: OptionResult) -> str:
     return r.option if r.object is None else f"{r.option}@{r.object}"
 
 
+def is_multi_object(env: Any) -> bool:
+    """Whether `env`'s task has several objects in the scene (False for fake envs without a task spec)."""
+    return bool(getattr(getattr(env.unwrapped, "task_spec", None), "multi_object", False))
+
+
+def select_choice(env: Any, c: Choice, obs: np.ndarray, info: Mapping[str, Any]
+                  ) -> tuple[str, Optional[str], np.ndarray, Mapping[str, Any]]:
+    """(option name, object, obs, info) for choice `c`: with an object, the env selects it first and obs and info
+    are the refreshed ones; else they are `obs` and `info` as given."""
+    name, obj = split_choice(c)
+    if obj is not None:
+        base = env.unwrapped
+        base.select(obj)
+        obs, info = base.last_obs, base.last_info
+    return name, obj, obs, info
+
+
 def choices(env: Any, options: Sequence[Option]) -> list[Choice]:
     """What a manager may choose in `env`'s task: the option names, and in a multi-object task
     "option:object" for every object-parameterized option and object."""
     from options.registry import is_object_parameterized
 
     base = env.unwrapped
-    multi = bool(getattr(getattr(base, "task_spec", None), "multi_object", False))
+    multi = is_multi_object(env)
     out: list[Choice] = []
     for o in options:
         if multi and is_object_parameterized(o.name):
@@ -119,7 +136,7 @@ def run_episode(
     obs, info = env.reset(seed=seed)
     base = env.unwrapped
     objects = tuple(getattr(base, "objects", (info["object"],)))
-    multi = len(objects) > 1 or bool(getattr(getattr(base, "task_spec", None), "multi_object", False))
+    multi = len(objects) > 1 or is_multi_object(env)
     res = EpisodeResult(seed=seed, object="+".join(objects) if multi else info["object"],
                         target_bin=-1 if multi else info["target_bin"])
     by_name = {o.name: o for o in options}
@@ -135,12 +152,9 @@ def run_episode(
         k = manager.choose(obs, info, can, res.options)
         if k is None:
             break
-        name, obj = split_choice(k)
-        if name not in by_name:
+        if split_choice(k)[0] not in by_name:
             raise ValueError(f"the manager chose {k!r}, but the options are {list(by_name)}")
-        if obj is not None:
-            base.select(obj)
-            obs, info = base.last_obs, base.last_info
+        name, obj, obs, info = select_choice(env, k, obs, info)
         opt = by_name[name]
         if on_option is not None:
             on_option("start", k if obj is None else f"{name}@{obj}", res.steps)

@@ -14,17 +14,11 @@ CORE_OPTIONS: tuple[str, ...] = ("reach", "grasp", "place", "release")
 
 def flags_shown(results: Sequence[EpisodeResult]):
     """The `options.registry.Flag`s to report: the core options' and those any of `results` set."""
-    from options.registry import all_flags
+    from options.registry import all_flags, episode_flags
 
     seen = {k for r in results for k in r.flags}
-    core = {f.name for n in CORE_OPTIONS for f in _flags(n)}
+    core = {f.name for f in episode_flags(CORE_OPTIONS)}
     return [f for f in all_flags() if f.name in core or f.name in seen]
-
-
-def _flags(name: str):
-    from options.registry import flags_of
-
-    return flags_of(name)
 
 
 def rate_keys(results: Sequence[EpisodeResult] = ()) -> list[str]:

@@ -31,6 +31,11 @@ RISE: float = 0.1
 RISE_STEPS: int = 30
 
 
+def _joint_angles(obs: np.ndarray) -> np.ndarray:
+    """The seven arm joint angles (rad) from the cos/sin slots of the Eq. 9 observation."""
+    return np.arctan2(obs[OBS_LAYOUT["sin_q"]], obs[OBS_LAYOUT["cos_q"]])
+
+
 class HomeOption(Option):
     """Back to robosuite's home pose (`robot.init_qpos`), gripper open: the hand rises RISE straight up, then three
     joint-space PD phases: the hand rises (shoulder and elbow turn up until the grip site is at CLEAR_Z), the base turns alone to its home angle
@@ -54,7 +59,7 @@ class HomeOption(Option):
             return False
         if "home_error" in info:  # multi-object tasks: the largest joint error from home (rad)
             return bool(info["home_error"] > TOLERANCE)
-        q = np.arctan2(obs[OBS_LAYOUT["sin_q"]], obs[OBS_LAYOUT["cos_q"]])
+        q = _joint_angles(obs)
         return self._q_home is None or bool(np.abs(q - self._q_home).max() > TOLERANCE)
 
     def start(self, env: Any) -> None:
@@ -68,7 +73,7 @@ class HomeOption(Option):
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         e = self._env
-        q = np.arctan2(obs[OBS_LAYOUT["sin_q"]], obs[OBS_LAYOUT["cos_q"]])
+        q = _joint_angles(obs)
         target = self._q_home.copy()
         p = e.data.site_xpos[e.refs.site_id]
         if self._rising:  # straight up off the object just released, before any joint swings the hand sideways
@@ -97,7 +102,7 @@ class HomeOption(Option):
         return a
 
     def termination(self, obs: np.ndarray, info: Mapping[str, Any]) -> Optional[Reason]:
-        q = np.arctan2(obs[OBS_LAYOUT["sin_q"]], obs[OBS_LAYOUT["cos_q"]])
+        q = _joint_angles(obs)
         home = np.abs(q - self._q_home).max() < TOLERANCE and np.abs(obs[QDOT]).max() < 0.2
         width = obs[GRIPPER_QPOS][0] - obs[GRIPPER_QPOS][1]
         return Reason.SUCCESS if home and width > 2 * CLOSED_WIDTH else None

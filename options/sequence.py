@@ -15,7 +15,7 @@ from typing import Any, Mapping, Optional, Sequence
 import numpy as np
 
 from options.base import Option, Reason
-from options.registry import Flag, OptionSpec, register_option
+from options.registry import Flag, OptionSpec, register_option, succeeded
 
 #: The parts, in order. One that cannot start where its turn comes (home at home, reach where Eq. 20 already holds)
 #: is skipped.
@@ -95,11 +95,7 @@ class SequenceOption(Option):
         return Reason.SUCCESS if info.get("object_placed", False) else Reason.FAILED
 
 
-def _placed(r: Any) -> bool:
-    return r.reason is Reason.SUCCESS
-
-
 register_option(OptionSpec(
     "pick_place", lambda parts: SequenceOption(parts), object_parameterized=True, parts=PARTS,
-    flags=(Flag("pick_placed", _placed, "p&p", "a pick_place option put its object in its bin"),),
+    flags=(Flag("pick_placed", succeeded, "p&p", "a pick_place option put its object in its bin"),),
     description="home, reach, grasp, place and release on one object, as one option"))

@@ -6,7 +6,7 @@ from typing import Any, Mapping, Optional, Sequence
 
 import numpy as np
 
-from hrl.managers.base import Choice, Manager
+from hrl.managers.base import Choice, Manager, choice
 from options.base import Reason
 from options.runner import OptionResult
 
@@ -67,7 +67,7 @@ class FixedOrderManager(Manager):
 
     def _key(self, obj: str) -> Choice:
         name = self.sequence[self._k]
-        return f"{name}:{obj}" if self._param[name] else name
+        return choice(name, obj if self._param[name] else None)
 
     def choose(
         self,

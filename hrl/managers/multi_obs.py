@@ -20,18 +20,12 @@ import numpy as np
 
 from options.base import Reason
 
-#: Order of the termination-reason one-hot (as `hrl.managers.option_env.REASONS`).
-_REASONS: tuple[Reason, ...] = (Reason.SUCCESS, Reason.TIMEOUT, Reason.FAILED)
-
-
-def multi_object_obs_dim(num_objects: int, num_choices: int) -> int:
-    """Size of `multi_object_observation` for M objects and K choices."""
-    return 5 + 7 * num_objects + num_choices + 1 + len(_REASONS) + 1
-
 
 def multi_object_observation(env: Any, last_choice: Optional[int], last_reason: Optional[Reason],
                              num_choices: int) -> np.ndarray:
     """The manager's input in a multi-object task (see the module docstring); `env` is the unwrapped env."""
+    from hrl.managers.option_env import last_choice_one_hots
+
     d = env.data
     objects = env.objects
     placed = env.placed_objects()
@@ -44,8 +38,4 @@ def multi_object_observation(env: Any, last_choice: Optional[int], last_reason: 
         parts.append(np.concatenate([pose[:3], [up, float(placed[o]), float(held[o])]]))
     sel = np.zeros(len(objects))
     sel[objects.index(env.object_name)] = 1.0
-    last = np.zeros(num_choices + 1)
-    last[num_choices if last_choice is None else last_choice] = 1.0
-    why = np.zeros(len(_REASONS) + 1)
-    why[len(_REASONS) if last_reason is None else _REASONS.index(Reason(last_reason))] = 1.0
-    return np.concatenate([*parts, sel, last, why]).astype(np.float32)
+    return np.concatenate([*parts, sel, last_choice_one_hots(last_choice, last_reason, num_choices)]).astype(np.float32)

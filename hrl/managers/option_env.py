@@ -78,6 +78,16 @@ def manager_obs_dim(inner_obs_dim: int, num_options: int) -> int:
     return inner_obs_dim + (num_options + 1) + (len(REASONS) + 1) + 1
 
 
+def last_choice_one_hots(last_option: Optional[int], last_reason: Optional[Reason], num_options: int) -> np.ndarray:
+    """float32 (K + 1 + 4,): one-hot of the last option (the last slot "none" at the episode start), then of why it
+    ended (success, timeout, failed, none)."""
+    opt = np.zeros(num_options + 1, dtype=np.float32)
+    opt[num_options if last_option is None else last_option] = 1.0
+    why = np.zeros(len(REASONS) + 1, dtype=np.float32)
+    why[len(REASONS) if last_reason is None else REASONS.index(Reason(last_reason))] = 1.0
+    return np.concatenate([opt, why])
+
+
 def manager_observation(
     obs: np.ndarray,
     info: Mapping[str, Any],
@@ -86,12 +96,9 @@ def manager_observation(
     num_options: int,
 ) -> np.ndarray:
     """The manager's input (float32): obs | one-hot last option (K+1) | one-hot last reason (4) | object_held."""
-    opt = np.zeros(num_options + 1, dtype=np.float32)
-    opt[num_options if last_option is None else last_option] = 1.0
-    why = np.zeros(len(REASONS) + 1, dtype=np.float32)
-    why[len(REASONS) if last_reason is None else REASONS.index(Reason(last_reason))] = 1.0
     held = np.array([float(bool(info.get("object_held", False)))], dtype=np.float32)
-    return np.concatenate([np.asarray(obs, dtype=np.float32).ravel(), opt, why, held])
+    return np.concatenate([np.asarray(obs, dtype=np.float32).ravel(),
+                           last_choice_one_hots(last_option, last_reason, num_options), held])
 
 
 @dataclass
@@ -115,14 +122,14 @@ class ManagerEnv:
     """
 
     def __init__(self, env: Any, options: Sequence[Option], cfg: ManagerEnvConfig = ManagerEnvConfig()) -> None:
-        from hrl.episode import choices
+        from hrl.episode import choices, is_multi_object
 
         self.env, self.options, self.cfg = env, list(options), cfg
         self._by_name = {o.name: o for o in self.options}
         self.choices: list[str] = choices(env, self.options)
         if len(self.choices) < 2:
             raise ValueError(f"a manager needs at least 2 choices, got {self.choices}")
-        self.multi = bool(getattr(getattr(env.unwrapped, "task_spec", None), "multi_object", False))
+        self.multi = is_multi_object(env)
         self.num_options = len(self.choices)
         self._placed = 0
         self.obs: np.ndarray = np.zeros(0, dtype=np.float32)
@@ -158,15 +165,11 @@ class ManagerEnv:
 
     def step(self, k: int) -> Decision:
         """Run choice `k` to its end (an option that cannot start fails at once: 0 steps)."""
-        from hrl.managers.base import split_choice
+        from hrl.episode import select_choice
 
         if not 0 <= k < self.num_options:
             raise ValueError(f"option index must be in [0, {self.num_options}), got {k}")
-        name, obj = split_choice(self.choices[k])
-        if obj is not None:
-            base = self.env.unwrapped
-            base.select(obj)
-            self.obs, self.info = base.last_obs, base.last_info
+        name, obj, self.obs, self.info = select_choice(self.env, self.choices[k], self.obs, self.info)
         option = self._by_name[name]
         valid = bool(option.can_start(self.obs, self.info))
         r = run_option(self.env, option, self.obs, self.info)
