@@ -3,9 +3,19 @@
 `digests()` runs the reach, place and pick_place tasks on fixed seeds (seeded random actions for the
 first two, the fixed manager with the shipped policies for the third) and returns, per episode, a
 sha256 of every observation and reward in order plus the episode's outcome. The file
-`tests/data/episodes_before_registry.json` holds what the code gave *before* options and tasks moved
-into registries (recorded with `python tests/episode_digest.py`); `tests/test_registry.py` compares
-the current code with it.
+`tests/data/episode_fingerprints.json` holds what the code gave (recorded with `python tests/episode_digest.py`)
+and the CPU that recorded it; `tests/test_registry.py` compares the current code with it.
+
+History: first recorded before options and tasks moved into registries (issue 17, where they were unchanged);
+re-recorded once for the strict "placed" criterion (issue 22): the random-action reach and place episodes kept
+their fingerprints, and every pick_place episode changed, since release now runs until the object is out of the
+hand and at rest (release 1-9 steps before, 11-12 after) and the retry manager's re-reach after a drop into the
+bin runs until the object settles.
+
+The random-action episodes are pure MuJoCo and match bit for bit on every machine measured. The pick_place
+episodes run the shipped torch policies, whose float32 arithmetic differs in the last bits between CPUs (an AMD
+EPYC gave one place a step shorter than the machine that first recorded them): on another CPU they are compared by
+outcome and option sequence (names and reasons, not step counts).
 """
 
 from __future__ import annotations
@@ -18,7 +28,31 @@ from typing import Any
 
 import numpy as np
 
-FIXTURE = Path(__file__).resolve().parent / "data" / "episodes_before_registry.json"
+FIXTURE = Path(__file__).resolve().parent / "data" / "episode_fingerprints.json"
+
+
+def machine() -> str:
+    """The CPU model and the torch version: what the policy-driven fingerprints depend on besides the code."""
+    import platform
+
+    import torch
+
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{cpu}; torch {torch.__version__}"
+
+
+def coarse(episode: dict[str, Any]) -> dict[str, Any]:
+    """What a policy-driven episode is compared by on another CPU: object, outcome and the option names and reasons."""
+    keep = {k: episode[k] for k in ("task", "manager", "perturb", "seed", "object", "placed", "end_state") if k in episode}
+    keep["options"] = [":".join(o.split(":")[:2]) for o in episode.get("options", [])]
+    return keep
 
 
 def _random_episode(task: str, seed: int, steps: int) -> dict[str, Any]:
@@ -82,5 +116,5 @@ def digests() -> list[dict[str, Any]]:
 
 if __name__ == "__main__":
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-    FIXTURE.write_text(json.dumps(digests(), indent=1) + "\n")
+    FIXTURE.write_text(json.dumps({"machine": machine(), "episodes": digests()}, indent=1) + "\n")
     print(f"wrote {FIXTURE}")

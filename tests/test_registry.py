@@ -12,16 +12,22 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def test_single_object_episodes_are_the_same_as_before_the_registries():
+def test_single_object_episodes_match_their_fingerprints():
     """Reach, place and pick_place (fixed and retry managers, shipped policies) on fixed seeds: every observation
-    and reward, bit for bit, and every outcome, as the code gave before options and tasks became registries."""
-    from episode_digest import FIXTURE, digests
+    and reward, bit for bit, and every outcome, as recorded in the fixture (`tests/episode_digest.py`). The
+    policy-driven pick_place episodes compare bit for bit on the CPU that recorded them, by outcome and option
+    sequence on another (torch's float32 kernels differ between CPUs)."""
+    from episode_digest import FIXTURE, coarse, digests, machine
 
-    before = json.loads(FIXTURE.read_text())
+    fixture = json.loads(FIXTURE.read_text())
+    before, same_cpu = fixture["episodes"], fixture["machine"] == machine()
     now = digests()
     assert len(now) == len(before)
     for a, b in zip(now, before):
-        assert a == b, f"episode {b['task']} seed {b['seed']} changed"
+        if b["task"] == "pick_place" and not same_cpu:
+            assert coarse(a) == coarse(b), f"episode {b['task']} seed {b['seed']} changed"
+        else:
+            assert a == b, f"episode {b['task']} seed {b['seed']} changed"
 
 
 @pytest.fixture

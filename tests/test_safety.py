@@ -202,12 +202,14 @@ def test_damaged_manager_checkpoints_each_get_one_line(tmp_path, capsys):
 def test_shipped_policies_act_as_before():
     """The shipped files load safely and act as recorded when they were shipped: reach's actions were recorded
     with the old `weights_only=False` loader before loading was made safe; place, the recovery reach (and the
-    manager) were replaced afterwards by trial 0 of `hrl reproduce` and recorded then."""
+    manager) were replaced afterwards by trial 0 of `hrl reproduce` and recorded then. To float32 rounding:
+    torch's CPU kernels differ in the last bits between processors (1.3e-6 at most on an AMD EPYC against the
+    recording machine), while other weights move actions by orders of magnitude more."""
     data = np.load(ROOT / "tests" / "data" / "shipped_actions.npz")
     for name, option in (("reach", "reach"), ("place", "place"), ("reach_recovery", "reach")):
         policy = ckpt.load_policy(SHIPPED[name], option)
         got = np.stack([policy(o) for o in data[f"{name}_obs"]])
-        np.testing.assert_array_equal(got, data[f"{name}_act"])
+        np.testing.assert_allclose(got, data[f"{name}_act"], rtol=0, atol=1e-5)
 
 
 def _tree_digest(folder: Path) -> dict[str, str]:
