@@ -9,6 +9,7 @@ import mujoco
 import numpy as np
 
 from envs import objects as objs
+from envs.placement import Placement, PlacementCheck
 from envs.predicates import place_done, reach_done
 from envs.layout import ACT_DIM, OBS_DIM, OBS_LAYOUT, P_EE, P_PICK
 from envs.rewards import (REACH_WEIGHTS, align_term, check_yaw_shape, energy_forces, reward_terms,
@@ -144,6 +145,8 @@ class PickPlaceEnv(gym.Env):
         self.bin1_xy = np.asarray(rs.bin1_pos[:2], dtype=np.float64)
         self.bin2_xy = np.asarray(rs.bin2_pos[:2], dtype=np.float64)
         self.bin_half = np.asarray(rs.bin_size[:2], dtype=np.float64) / 2
+        #: The strict "placed" criterion (`envs.placement`): in its quarter, out of the hand, at rest.
+        self._placement = PlacementCheck(rs)
 
     def _setup_object(self) -> None:
         rs = self.robosuite
@@ -180,18 +183,36 @@ class PickPlaceEnv(gym.Env):
         return objs.OBJECTS.index(name)
 
     def placed_objects(self) -> dict[str, bool]:
-        """robosuite's own per-object check (`_check_success` fills `objects_in_bins`): each object of this
-        episode in its bin, with the gripper away from it."""
+        """The strict criterion (`envs.placement`) for each object of this episode: in its quarter of the right
+        bin, out of the hand (no gripper contact, fingers open or hand away) and at rest."""
+        return {o: self._placement.placed(self.data, objs.OBJECTS.index(o)) for o in self.objects}
+
+    def all_placed(self) -> bool:
+        """Every object of the task placed (the strict criterion)."""
+        return all(self.placed_objects().values())
+
+    def robosuite_placed_objects(self) -> dict[str, bool]:
+        """robosuite's own per-object check (`_check_success` fills `objects_in_bins`): each object of this episode
+        in its bin, with the grip site more than 4.24 cm from its body origin. Reported beside the strict criterion;
+        it passes a milk or cereal box still held low in its quarter."""
         rs = self.robosuite
         rs._check_success()
         return {o: bool(rs.objects_in_bins[objs.OBJECTS.index(o)]) for o in self.objects}
 
-    def all_placed(self) -> bool:
-        """Every object of the task in its bin: robosuite's `_check_success()` itself for the four-object task,
-        its per-object check over the task's objects otherwise (the others are out of the scene)."""
+    def robosuite_success(self) -> bool:
+        """robosuite's own success check: `_check_success()` itself for the four-object task, its per-object check
+        over the episode's objects otherwise (the others are out of the scene)."""
         if self.task_spec.multi_object and len(self.objects) == len(objs.OBJECTS):
             return bool(self.robosuite._check_success())
-        return all(self.placed_objects().values())
+        return all(self.robosuite_placed_objects().values())
+
+    def placement(self, name: Optional[str] = None) -> Placement:
+        """Every part of the strict criterion for object `name` (default: the selected one), with robosuite's check."""
+        return self._placement.evaluate(self.data, objs.OBJECTS.index(name or self.object_name))
+
+    def fingers_on(self, name: Optional[str] = None) -> bool:
+        """Whether any gripper geom (hand, fingers, pads) touches object `name` (default: the selected one) now."""
+        return self._placement.touching(self.data, objs.OBJECTS.index(name or self.object_name))
 
     def held_objects(self) -> dict[str, bool]:
         """robosuite's grasp check for each object of this episode."""
@@ -284,16 +305,13 @@ class PickPlaceEnv(gym.Env):
         return bool(rs._check_grasp(gripper=rs.robots[0].gripper["right"], object_geoms=self._obj_model))
 
     def object_placed(self) -> bool:
-        """robosuite's success check: the (selected) object is inside its target bin and the gripper is away
-        from it."""
-        if self.task_spec.multi_object:
-            return self.placed_objects()[self.object_name]
-        return bool(self.robosuite._check_success())
+        """The strict criterion (`envs.placement`) for the selected object: in its quarter, out of the hand, at rest."""
+        return self._placement.placed(self.data, self.target_bin)
 
     def object_state(self) -> str:
         """Where the object lies now, one of OBJECT_STATES (for failure breakdowns).
 
-        "placed": robosuite's success check; "floor": its centre more than FLOOR_DROP below the bins'
+        "placed": the strict criterion (`envs.placement`); "floor": its centre more than FLOOR_DROP below the bins'
         base (off the table, out of the arm's reach); "toppled": its local z axis more than
         TOPPLE_DEG from vertical (a lying cereal box is wider than the open gripper); "moving":
         faster than MOVING_SPEED (still falling: not yet any of those); else "upright".
@@ -362,6 +380,8 @@ class PickPlaceEnv(gym.Env):
                 "target_bin": self.target_bin,
                 "object_held": held,
                 "object_placed": placed[self.object_name],
+                "object_placed_robosuite": self._placement.robosuite_placed(self.data, self.target_bin),
+                "fingers_on_object": self.fingers_on(),
                 "reach_eq20": reach_done(p_ee, p_pick),
                 "place_eq21": place_done(p_ee, self.p_place),
                 "object_in_hand": bool(np.linalg.norm(p_ee - p_pick) < DROP_DISTANCE),
@@ -377,6 +397,8 @@ class PickPlaceEnv(gym.Env):
             "target_bin": self.target_bin,
             "object_held": held,
             "object_placed": self.object_placed(),
+            "object_placed_robosuite": self._placement.robosuite_placed(self.data, self.target_bin),
+            "fingers_on_object": self.fingers_on(),
             "reach_eq20": reach_done(p_ee, p_pick),
             "place_eq21": place_done(p_ee, self.p_place),
             "object_in_hand": bool(np.linalg.norm(p_ee - p_pick) < DROP_DISTANCE),

@@ -31,7 +31,8 @@ class OptionEnv(Protocol):
     last_obs: np.ndarray
     """The latest Eq. 9 observation (52,), float32, for the selected object."""
     last_info: Mapping[str, Any]
-    """The latest step info: object, target_bin, object_held, object_placed, reach_eq20, place_eq21, object_in_hand;
+    """The latest step info: object, target_bin, object_held, object_placed (the strict criterion, `envs.placement`),
+    object_placed_robosuite (robosuite's own check), fingers_on_object, reach_eq20, place_eq21, object_in_hand;
     in multi-object tasks also objects_placed, all_placed, any_held, object_upright, home_error (rad)."""
 
     # --- the simulation (read-only for options; scripted controllers compute torques from them)
@@ -63,10 +64,10 @@ class OptionEnv(Protocol):
         """robosuite's grasp check on the selected object."""
 
     def object_placed(self) -> bool:
-        """robosuite's success check on the selected object (in its bin, gripper away)."""
+        """The strict criterion on the selected object (`envs.placement`: in its quarter, out of the hand, at rest)."""
 
     def placed_objects(self) -> dict[str, bool]:
-        """robosuite's per-object success check, every object of the episode."""
+        """The strict criterion per object, every object of the episode."""
 
     def all_placed(self) -> bool:
         """Every object of the task in its bin."""

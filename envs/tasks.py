@@ -24,7 +24,7 @@ if TYPE_CHECKING:
 Goal = Callable[["PickPlaceEnv", bool], tuple[np.ndarray, Any]]
 #: (env, step info) -> whether the episode terminates.
 Termination = Callable[["PickPlaceEnv", Mapping[str, Any]], bool]
-#: env -> whether the episode's task is done (its success criterion, checked by robosuite's own code).
+#: env -> whether the episode's task is done (its success criterion: the strict "placed" of `envs.placement`).
 Success = Callable[["PickPlaceEnv"], bool]
 
 #: Where a task's episodes start: at robosuite's reset ("home"), or where the reach option and the grasp
@@ -61,12 +61,12 @@ def on_info(key: str) -> Termination:
 
 
 def all_placed(env: "PickPlaceEnv") -> bool:
-    """robosuite's own check: every object of the task is in its bin (with the gripper away from it)."""
+    """Every object of the task placed: in its quarter, out of the hand, at rest (`envs.placement`)."""
     return env.all_placed()
 
 
 def selected_placed(env: "PickPlaceEnv") -> bool:
-    """robosuite's own check for the selected object: in its bin, gripper away from it."""
+    """The selected object placed: in its quarter, out of the hand, at rest (`envs.placement`)."""
     return env.object_placed()
 
 
@@ -175,7 +175,8 @@ def sort_task(objects: tuple[str, ...] = ALL_OBJECTS) -> Task:
 
 register_task(Task("pick_place", None, "home", goal_pick_then_place, on_info("object_placed"), selected_placed,
                    PICK_PLACE_HORIZON,
-                   description="reach, grasp, place and release one object; terminates when it is in its bin"))
+                   description="reach, grasp, place and release one object; terminates when it is placed (in its "
+                               "quarter, out of the hand, at rest)"))
 register_task(Task("reach", None, "home", goal_pick, on_info("reach_eq20"), eq20, HORIZON,
                    options=("reach",),
                    description="reach the object's grasp point from home; terminates on Eq. 20"))

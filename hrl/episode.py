@@ -29,11 +29,14 @@ class EpisodeResult:
     options: list[OptionResult] = field(default_factory=list)
     steps: int = 0
     ret: float = 0.0
-    object_placed: bool = False  # strict success: robosuite's check, object in its bin (every object, for sort)
+    object_placed: bool = False  # the strict criterion (envs.placement): in its quarter, out of the hand, at rest
     end_state: str = ""  # where the object lies at the end: envs.pick_place_env.OBJECT_STATES
     flags: dict[str, bool] = field(default_factory=dict)
-    objects_placed: dict[str, bool] = field(default_factory=dict)  # multi-object tasks: robosuite's check per object
+    objects_placed: dict[str, bool] = field(default_factory=dict)  # multi-object tasks: the strict criterion per object
     end_states: dict[str, str] = field(default_factory=dict)  # multi-object tasks: where each object lies at the end
+    robosuite_placed: bool = False  # robosuite's own check at the end (grip site > 4.24 cm from the body origin)
+    fingers_on_object: bool = False  # a gripper geom touched the object (any object, multi-object) at the end
+    unplaced_because: list[str] = field(default_factory=list)  # envs.placement.Placement.why_not at the end
 
     def __getattr__(self, name: str) -> bool:
         # only called for names that are not fields: a registered option's flag reads as False until it held
@@ -170,6 +173,14 @@ def run_episode(
             on_option("end", r, res.steps)
         if r.terminated or r.truncated:
             break
+    _finish(res, base, objects, multi)
+    return res
+
+
+def _finish(res: EpisodeResult, base: Any, objects: tuple[str, ...], multi: bool) -> None:
+    """Fill the episode's outcome from the env's end state: the strict criterion, robosuite's check beside it, the
+    final contact state and where each object lies (fake envs in unit tests may lack the placement methods)."""
+    placement = getattr(base, "placement", None)
     if multi:
         res.objects_placed = dict(base.placed_objects())
         res.object_placed = bool(base.all_placed())
@@ -179,11 +190,24 @@ def run_episode(
             res.end_states[o] = base.object_state()
         base.select(current)
         res.end_state = "placed" if res.object_placed else "unplaced"
-        return res
+        if placement is not None:
+            parts = {o: placement(o) for o in objects}
+            res.robosuite_placed = bool(base.robosuite_success())
+            res.fingers_on_object = any(p.touching for p in parts.values())
+            res.unplaced_because = sorted({f"{o}:{w}" for o, p in parts.items() if not p.placed for w in p.why_not()})
+        else:
+            res.robosuite_placed = res.object_placed
+        return
     res.object_placed = bool(base.object_placed())
-    state = getattr(base, "object_state", None)  # fake envs in unit tests may lack it
+    state = getattr(base, "object_state", None)
     res.end_state = state() if state is not None else ("placed" if res.object_placed else "")
-    return res
+    if placement is not None:
+        p = placement()
+        res.robosuite_placed = bool(p.robosuite_placed)
+        res.fingers_on_object = bool(p.touching)
+        res.unplaced_because = [] if p.placed else p.why_not()
+    else:
+        res.robosuite_placed = res.object_placed
 
 
 def _offset(on_step: StepHook, t0: int) -> StepHook:

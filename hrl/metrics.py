@@ -21,10 +21,16 @@ def flags_shown(results: Sequence[EpisodeResult]):
     return [f for f in all_flags() if f.name in core or f.name in seen]
 
 
+#: The outcome columns after the option flags: the strict criterion (`envs.placement`: in its quarter, out of the
+#: hand, at rest), then robosuite's own `_check_success` beside it (it passes boxes still held low in their quarter).
+OUTCOME_KEYS: tuple[tuple[str, str], ...] = (("placed", "object_placed"), ("rs check", "robosuite_placed"))
+
+
 def rate_keys(results: Sequence[EpisodeResult] = ()) -> list[str]:
     """The JSON rate keys: the registered options' flags (`options.registry`: reach_eq20, grasp, place_eq21,
-    dropped for the built-ins; others once they ran), then object_placed (the strict criterion)."""
-    return [f.name for f in flags_shown(results)] + ["object_placed"]
+    dropped for the built-ins; others once they ran), then object_placed (the strict criterion) and
+    robosuite_placed (robosuite's own check)."""
+    return [f.name for f in flags_shown(results)] + [k for _, k in OUTCOME_KEYS]
 
 
 def rates(results: Sequence[EpisodeResult]) -> dict[str, float]:
@@ -75,10 +81,12 @@ def per_object_placed(results: Sequence[EpisodeResult]) -> dict[str, dict[str, A
 def failures(results: Sequence[EpisodeResult]) -> list[dict[str, Any]]:
     """The episodes that did not place their object: reset seed (replay one with `--seed` and
     `--episodes 1 --log-mcap DIR`), object, where it lay at the end, the episode's steps (the
-    horizon, `envs.pick_place_env.PICK_PLACE_HORIZON`, when time ran out), and the options run as
-    `option:reason:steps` in order."""
+    horizon, `envs.pick_place_env.PICK_PLACE_HORIZON`, when time ran out), the options run as
+    `option:reason:steps` in order, the final contact state (`fingers_on_object`), what the strict criterion
+    missed (`unplaced_because`: not_in_quarter, fingers_on_object, fingers_closed, moving) and robosuite's check."""
     return [{"seed": r.seed, "object": r.object, "end_state": r.end_state, "steps": r.steps,
-             "options": r.option_sequence()}
+             "options": r.option_sequence(), "fingers_on_object": r.fingers_on_object,
+             "unplaced_because": list(r.unplaced_because), "robosuite_placed": r.robosuite_placed}
             for r in results if not r.object_placed]
 
 
@@ -87,7 +95,8 @@ def _columns(rows: Sequence[dict[str, Any]]) -> list[tuple[str, str]]:
     from options.registry import all_flags
 
     keys = {k for s in rows for k in s["rates"]}
-    return [(f.column or f.name, f.name) for f in all_flags() if f.name in keys] + [("placed", "object_placed")]
+    return [(f.column or f.name, f.name) for f in all_flags() if f.name in keys] + [
+        (h, k) for h, k in OUTCOME_KEYS if k in keys or k == "object_placed"]
 
 
 def format_table(rows: Sequence[dict[str, Any]]) -> str:
@@ -95,7 +104,8 @@ def format_table(rows: Sequence[dict[str, Any]]) -> str:
     cols = _columns(rows)
     w = [max(8, len(h) + 1) for h, _ in cols]
     head = f"{'manager':<10}{'episodes':>9}" + "".join(f"{h:>{n}}" for (h, _), n in zip(cols, w)) + f"{'steps':>8}{'switch':>8}{'ep/s':>7}"
-    sub = "          (reach = Eq. 20, place = Eq. 21, placed = object in its bin: the strict criterion)"
+    sub = ("          (reach = Eq. 20, place = Eq. 21, placed = in its quarter, out of the hand, at rest: the strict "
+           "criterion; rs check = robosuite's own)")
     lines = [head, sub, "-" * len(head)]
     for s in rows:
         r = s["rates"]

@@ -44,3 +44,14 @@ def table_seed(trial: int, table: str) -> int:
 
 def is_test_seed(seed: int) -> bool:
     return seed >= TEST_BASE
+
+
+#: Test seeds of the learned manager's per-object rows (issue 22: the strict criterion, 300+ episodes per object with
+#: `hrl run --manager learned --object O`), above the multi-object block; one block per object.
+PER_OBJECT_BASE: int = TEST_BASE + 60 * TRIAL_STRIDE
+PER_OBJECT_OFFSETS: dict[str, int] = {"milk": 0, "bread": 100_000, "cereal": 200_000, "can": 300_000}
+
+
+def per_object_seed(obj: str) -> int:
+    """The first reset seed of the learned manager's row for object `obj`."""
+    return PER_OBJECT_BASE + PER_OBJECT_OFFSETS[obj]

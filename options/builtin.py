@@ -115,7 +115,8 @@ class GraspOption(Option):
 class ReleaseOption(Option):
     """Scripted release after place: open the gripper, rise 10 cm, and wait for the object to settle.
 
-    Succeeds once robosuite's success check holds (object in its bin, gripper away from it).
+    Succeeds once the object is placed by the strict criterion (`envs.placement`: in its quarter, no gripper geom
+    touching it, the fingers open, at rest); fails on its budget. It never ends with a finger on the object.
     """
 
     name = "release"
@@ -126,7 +127,9 @@ class ReleaseOption(Option):
         self.policy = ScriptedRetreat()
 
     def can_start(self, obs: np.ndarray, info: Mapping[str, Any]) -> bool:
-        return bool(info.get("object_held", False))
+        # held (both pads on it), or still touching a finger: after place one pad can lose the box that leans
+        # on the other, and the fingers must still open
+        return bool(info.get("object_held", False) or info.get("fingers_on_object", False))
 
     def start(self, env: Any) -> None:
         self.policy.bind(env)
@@ -135,14 +138,15 @@ class ReleaseOption(Option):
         return self.policy(obs)
 
     def termination(self, obs: np.ndarray, info: Mapping[str, Any]) -> Optional[Reason]:
-        # among several objects (multi-object info), also the fingers off every object, so a reach can follow
+        # object_placed is the strict criterion, so the fingers are off this object; among several objects
+        # (multi-object info) also off every other one, so a reach can follow
         return Reason.SUCCESS if info.get("object_placed") and not info.get("any_held", False) else None
 
 
 def release_outside_episode(env: Any, budget: int = 40) -> bool:
     """Run the release on the unwrapped env without episode bookkeeping (after a place episode ended).
 
-    Returns whether robosuite's success check held within `budget` steps (the object in its bin).
+    Returns whether the object was placed (the strict criterion, `envs.placement`) within `budget` steps.
     """
     opt = ReleaseOption(budget)
     opt.start(env)
@@ -178,7 +182,8 @@ def _register() -> None:
         description="carry the held object over the wall to its release point P_place (SAC; terminates on Eq. 21)"))
     register_option(OptionSpec(
         "release", lambda p: ReleaseOption(),
-        description="open the gripper and rise 10 cm (scripted); succeeds when robosuite's check holds"))
+        description="open the gripper and rise 10 cm (scripted); succeeds when the object is placed: in its quarter, "
+                    "out of the hand, at rest"))
 
 
 _register()

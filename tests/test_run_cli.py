@@ -12,7 +12,7 @@ def test_run_fixed_scripted_writes_the_documented_json(tmp_path, capsys):
     res = json.loads(out.read_text())
     assert {"manager", "episodes", "seed", "rates", "per_object", "mean_steps", "mean_switches", "wall_s"} <= set(res)
     assert res["manager"] == "fixed" and res["episodes"] == 2 and res["seed"] == 4
-    assert set(res["rates"]) == {"reach_eq20", "grasp", "place_eq21", "object_placed", "dropped"}
+    assert set(res["rates"]) == {"reach_eq20", "grasp", "place_eq21", "object_placed", "robosuite_placed", "dropped"}
     assert set(res["per_object"]) == {"can"}
     assert set(res["end_states"]) == {"placed", "upright", "toppled", "floor", "moving"}
     assert sum(res["end_states"].values()) == 1.0 and res["end_states"]["placed"] == res["rates"]["object_placed"]
@@ -70,7 +70,11 @@ def test_run_json_lists_the_unplaced_episodes_with_their_options():
                        object_placed=True, end_state="placed")
     bad = EpisodeResult(seed=8, object="milk", target_bin=0, end_state="toppled", steps=9,
                         options=[opt("reach", Reason.SUCCESS), opt("grasp", Reason.SUCCESS),
-                                 opt("place", Reason.FAILED)])
+                                 opt("place", Reason.FAILED)], robosuite_placed=True, fingers_on_object=True,
+                        unplaced_because=["fingers_on_object"])
     res = summarize("fixed", 7, [ok, bad], 1.0)
     assert res["failures"] == [{"seed": 8, "object": "milk", "end_state": "toppled", "steps": 9,
-                                "options": ["reach:success:3", "grasp:success:3", "place:failed:3"]}]
+                                "options": ["reach:success:3", "grasp:success:3", "place:failed:3"],
+                                "fingers_on_object": True, "unplaced_because": ["fingers_on_object"],
+                                "robosuite_placed": True}]
+    assert res["rates"]["object_placed"] == 0.5 and res["rates"]["robosuite_placed"] == 0.5

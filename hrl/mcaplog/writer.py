@@ -139,7 +139,8 @@ STEP_SCHEMA: dict[str, Any] = {
         "reach_eq20": _BOOL,
         "place_eq21": _BOOL,
         "object_held": _BOOL,
-        "object_placed": _BOOL,
+        "object_placed": {**_BOOL, "description": "the strict criterion: in its quarter, out of the hand, at rest"},
+        "object_placed_robosuite": {**_BOOL, "description": "robosuite's own check (grip site > 4.24 cm from the body origin)"},
     },
 }
 OPTION_SCHEMA: dict[str, Any] = {
@@ -221,7 +222,11 @@ def episode_outcome(result: Any) -> dict[str, Any]:
     return {
         "steps": int(result.steps),
         "return": float(result.ret),
-        "object_placed": bool(result.object_placed),
+        "object_placed": bool(result.object_placed),  # the strict criterion (envs.placement)
+        "robosuite_placed": bool(getattr(result, "robosuite_placed", result.object_placed)),
+        # the final contact state: a gripper geom on the object at the end, and what the strict criterion missed
+        "fingers_on_object": bool(getattr(result, "fingers_on_object", False)),
+        "unplaced_because": list(getattr(result, "unplaced_because", [])),
         # every flag the registered options report (options.registry): reach_eq20, grasp, place_eq21, dropped, ...
         **{f.name: bool(getattr(result, f.name)) for f in flags_shown([result])},
         "timeline": [list(t) for t in result.timeline()],
@@ -596,6 +601,7 @@ class EpisodeLogger:
             "place_eq21": bool(info.get("place_eq21", False)),
             "object_held": bool(info.get("object_held", False)),
             "object_placed": bool(info.get("object_placed", False)),
+            "object_placed_robosuite": bool(info.get("object_placed_robosuite", False)),
         }
         self._record(step, info, scene, msg)
         self._last_step = step
