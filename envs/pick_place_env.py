@@ -54,7 +54,7 @@ class PickPlaceEnv(gym.Env):
 
     Tasks (`envs.tasks`, looked up by name): `reach` (goal P_pick, terminates on Eq. 20), `place`
     (starts where reach and grasp left off, goal P_place, terminates on Eq. 21), `pick_place` (goal
-    P_pick until the object is held, then P_place; terminates when robosuite's success check holds),
+    P_pick until the object is held, then P_place; terminates when the object is placed: `envs.placement`),
     `sort` and its two-object variants (every object of the task in the left bin at once; the
     observation shows the selected object's slots, `select`; terminates when all are in their bins).
     The horizon is truncation.

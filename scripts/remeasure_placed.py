@@ -79,7 +79,8 @@ def run(name: str) -> tuple[str, int, float]:
     log.parent.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     with open(txt.with_suffix(".txt.part"), "w") as f, open(log, "w") as err:
-        code = subprocess.call(["hrl", "run", *argv, "--json", out], cwd=ROOT, env=env, stdout=f, stderr=err)
+        code = subprocess.call([sys.executable, "-m", "hrl.cli", "run", *argv, "--json", out], cwd=ROOT, env=env,
+                               stdout=f, stderr=err)
     if code == 0:
         txt.with_suffix(".txt.part").replace(txt)
     return name, code, time.perf_counter() - t0

@@ -41,7 +41,9 @@ def sort_env():
     env.close()
 
 
-def test_sort_success_is_robosuites_check_all_placed_and_one_missing(sort_env):
+def test_sort_success_agrees_with_robosuites_check_all_placed_and_one_missing(sort_env):
+    """Objects put still in hand-computed quarters with the hand at home: the strict criterion and robosuite's own
+    `_check_success` agree (they differ only for an object held, touched or moving: tests/test_placement.py)."""
     import mujoco
 
     env = sort_env
@@ -52,13 +54,13 @@ def test_sort_success_is_robosuites_check_all_placed_and_one_missing(sort_env):
     for o in env.objects:
         _put(env, o, _quarter_centre(env, o))
     mujoco.mj_forward(env.model, env.data)  # the hand stays at home, far from every object
-    assert env.robosuite._check_success() and env.all_placed()
+    assert env.robosuite._check_success() and env.all_placed() and env.robosuite_success()
     assert env.placed_objects() == {o: True for o in env.objects}
     obs, _, term, _, info = env.step(np.zeros(8))
     assert info["all_placed"] and term  # the task terminates on it
     _put(env, "can", _quarter_centre(env, "milk"))  # the can in the milk's quarter
     mujoco.mj_forward(env.model, env.data)
-    assert not env.robosuite._check_success() and not env.all_placed()
+    assert not env.robosuite._check_success() and not env.all_placed() and not env.robosuite_success()
     assert env.placed_objects() == {"milk": True, "bread": True, "cereal": True, "can": False}
 
 

@@ -1,7 +1,7 @@
 """Run pick-and-place episodes with a manager over the options and print success rates.
 
-Reach success is Eq. 20, place success is Eq. 21, and `placed` is the strict criterion: robosuite's
-own check that the object lies in its target bin with the gripper away from it.
+Reach success is Eq. 20, place success is Eq. 21, and `placed` is the strict criterion (`envs.placement`): the
+object in its quarter of the right bin, out of the hand and at rest; `rs check` is robosuite's own check beside it.
 """
 
 from __future__ import annotations

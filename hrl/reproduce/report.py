@@ -189,6 +189,27 @@ def _obj_rate(t: Optional[dict[str, Any]], obj: str, key: str) -> Optional[float
     return row.get(key) if key in row else (row.get("rates") or {}).get(key)
 
 
+def _strict_measured(t: Optional[dict[str, Any]]) -> bool:
+    """Whether a table was measured with the strict criterion (it reports robosuite's check beside it)."""
+    return t is not None and "robosuite_placed" in (t.get("rates") or {})
+
+
+def _strict(t: Optional[dict[str, Any]]) -> Optional[float]:
+    """The strict "placed" rate, or None for a table measured before the criterion existed."""
+    return _rate(t, "object_placed") if _strict_measured(t) else None
+
+
+def _rs(t: Optional[dict[str, Any]]) -> Optional[float]:
+    """robosuite's own check: its own column, or "placed" itself in a table measured before the strict criterion."""
+    if t is None:
+        return None
+    return _rate(t, "robosuite_placed") if _strict_measured(t) else _rate(t, "object_placed")
+
+
+def _rs_cell(t: Optional[dict[str, Any]]) -> str:
+    return _pct(_rs(t)) + ("" if t is None or _strict_measured(t) else " †")
+
+
 def _met(value: Optional[float], target: float) -> str:
     if value is None:
         return "not measured yet"
@@ -223,51 +244,70 @@ def render(res: dict[str, Any], fig_dir: Optional[Path] = None, fig_rel: str = "
         _mean_std([_obj_rate(trials[k]['table1_reach'], o, 'success_rate') for k in ks]) for o in OBJECTS)
         + f" | {_mean_std(PAPER['table1'])} |", ""]
     # Table 2
+    old = [k for k in ks for row in ("table2_fixed", "learned_nominal", "learned_drop03")
+           if trials[k][row] is not None and not _strict_measured(trials[k][row])]
     L += ["## Table 2: pick-and-place with the fixed manager (reach, grasp, place, release)", "",
-          "Eq. 21 is the paper's criterion (the hand reached P_place); *in bin* is the strict one: robosuite's own "
-          "check that the object lies in its quarter of the right bin.", "",
-          "| trial | episodes | reach | grasp | Eq. 21 | in bin | dropped | paper (Eq. 21) |", "|---|---|---|---|---|---|---|---|"]
-    cols = ("reach_eq20", "grasp", "place_eq21", "object_placed", "dropped")
+          "Eq. 21 is the paper's criterion (the hand reached P_place). *Placed* is the strict one: the object in its "
+          "quarter of the right bin, out of the hand (no gripper contact, fingers open) and at rest "
+          "(`envs.placement`); *robosuite's check* is robosuite's own `_check_success` at the episode's end, which "
+          "passes a milk or cereal box still held low in its quarter.", ""]
+    if old:
+        L += [f"Trial(s) {', '.join(sorted(set(old)))}: some tables were measured before the strict criterion existed "
+              "(robosuite's check was \"placed\" then) and their policies were not kept, so they show robosuite's "
+              "check only (marked †).", ""]
+    L += ["| trial | episodes | reach | grasp | Eq. 21 | placed (strict) | robosuite's check | dropped | paper (Eq. 21) |",
+          "|---|---|---|---|---|---|---|---|---|"]
+    cols = ("reach_eq20", "grasp", "place_eq21")
     for k in ks:
         t = trials[k]["table2_fixed"]
         paper = PAPER["table2"][int(k)] if int(k) < len(PAPER["table2"]) else None
         L.append(f"| {k} | {t['episodes'] if t else '—'} | " + " | ".join(_pct(_rate(t, c)) for c in cols)
-                 + f" | {_pct(paper)} |")
+                 + f" | {_pct(_strict(t))} | {_rs_cell(t)} | {_pct(_rate(t, 'dropped'))} | {_pct(paper)} |")
     L += ["| mean ± sd | | " + " | ".join(_mean_std([_rate(trials[k]["table2_fixed"], c) for k in ks]) for c in cols)
-          + f" | {_mean_std(PAPER['table2'])} |", ""]
-    L += ["Per object (Eq. 21 / in bin), mean over trials:", "", "| object | Eq. 21 | in bin |", "|---|---|---|"]
+          + f" | {_mean_std([_strict(trials[k]['table2_fixed']) for k in ks])}"
+          + f" | {_mean_std([_rs(trials[k]['table2_fixed']) for k in ks])}"
+          + f" | {_mean_std([_rate(trials[k]['table2_fixed'], 'dropped') for k in ks])} | {_mean_std(PAPER['table2'])} |",
+          ""]
+    L += ["Per object (Eq. 21 / placed, strict), mean over the trials measured with it:", "",
+          "| object | Eq. 21 | placed (strict) |", "|---|---|---|"]
     for o in OBJECTS:
         L.append(f"| {o} | {_mean_std([_obj_rate(trials[k]['table2_fixed'], o, 'place_eq21') for k in ks])} | "
-                 f"{_mean_std([_obj_rate(trials[k]['table2_fixed'], o, 'object_placed') for k in ks])} |")
+                 f"{_mean_std([_obj_rate(trials[k]['table2_fixed'], o, 'object_placed') for k in ks if _strict_measured(trials[k]['table2_fixed'])])} |")
     L.append("")
     # Learned manager
     L += ["## The learned manager", "",
           "The recovery reach and the learned manager (rsl-rl PPO, trained under `drop:0.3`) are trained once, over "
           "trial 0's options; each row below runs them over that trial's own reach and place.", "",
-          "| trial | row | episodes | Eq. 21 | in bin | dropped |", "|---|---|---|---|---|---|"]
+          "| trial | row | episodes | Eq. 21 | placed (strict) | robosuite's check | dropped |", "|---|---|---|---|---|---|---|"]
     for k in ks:
         for row in ("learned_nominal", "learned_drop03"):
             t = trials[k][row]
             L.append(f"| {k} | {'nominal' if row == 'learned_nominal' else 'drop:0.3'} | {t['episodes'] if t else '—'} | "
-                     + " | ".join(_pct(_rate(t, c)) for c in ("place_eq21", "object_placed", "dropped")) + " |")
+                     f"{_pct(_rate(t, 'place_eq21'))} | {_pct(_strict(t))} | {_rs_cell(t)} | {_pct(_rate(t, 'dropped'))} |")
     L.append("")
     # targets
     fixed_eq21 = [_rate(trials[k]["table2_fixed"], "place_eq21") for k in ks]
-    fixed_bin = [_rate(trials[k]["table2_fixed"], "object_placed") for k in ks]
-    learned = [_rate(trials[k]["learned_nominal"], "object_placed") for k in ks]
+    fixed_bin = [_strict(trials[k]["table2_fixed"]) for k in ks]
+    learned = [_strict(trials[k]["learned_nominal"]) for k in ks]
 
     def worst(xs: list) -> Optional[float]:
         xs = [x for x in xs if x is not None]
         return min(xs) if xs and len(xs) == len(ks) else None
 
+    def worst_of_measured(xs: list) -> tuple[Optional[float], str]:
+        """The worst of the trials measured with the strict criterion, and how many of the trials those are."""
+        got = [x for x in xs if x is not None]
+        return (min(got) if got else None), ("" if len(got) == len(ks) else f" ({len(got)} of {len(ks)} trials)")
+
+    (fb, fb_n), (lw, lw_n) = worst_of_measured(fixed_bin), worst_of_measured(learned)
     r1_known = [x for x in r1 if x is not None]
     L += ["## Targets", "", "| target | measured | |", "|---|---|---|",
           f"| reach Eq. 20 >= 98.5% in every trial | worst {_pct(worst(r1))} | {_met(worst(r1), TARGETS['reach_min'])} |",
           f"| reach Eq. 20 mean >= 99.0% | {_mean_std(r1)} | "
           f"{_met(float(np.mean(r1_known)) if r1_known and len(r1_known) == len(ks) else None, TARGETS['reach_mean'])} |",
           f"| fixed manager Eq. 21 >= 95% in every trial | worst {_pct(worst(fixed_eq21))} | {_met(worst(fixed_eq21), TARGETS['fixed_min'])} |",
-          f"| fixed manager in bin >= 95% in every trial | worst {_pct(worst(fixed_bin))} | {_met(worst(fixed_bin), TARGETS['fixed_min'])} |",
-          f"| learned manager in bin >= 98% nominal | worst {_pct(worst(learned))} | {_met(worst(learned), TARGETS['learned_nominal_min'])} |",
+          f"| fixed manager placed (strict) >= 95% in every trial | worst {_pct(fb)}{fb_n} | {_met(fb, TARGETS['fixed_min'])} |",
+          f"| learned manager placed (strict) >= 98% nominal | worst {_pct(lw)}{lw_n} | {_met(lw, TARGETS['learned_nominal_min'])} |",
           ""]
     # recipes
     L += ["## What each recipe adds to the paper's plain SAC", ""]
