@@ -37,6 +37,17 @@ def _old(commit: str, path: str) -> Any:
     return json.loads(out.stdout)
 
 
+def _changed_policies(commit: str, path: str) -> list[str]:
+    """The shipped policy files (hrl/assets/*.pt, the sort manager aside) replaced between the commit that last wrote
+    `path` before `commit` and `commit` itself: the old figure was measured with other policies."""
+    git = lambda *a: subprocess.run(["git", *a], cwd=ROOT, capture_output=True, text=True).stdout.strip()  # noqa: E731
+    wrote = git("log", "-1", "--format=%h", commit, "--", path)
+    if not wrote:
+        return []
+    names = git("diff", "--name-only", wrote, commit, "--", "hrl/assets").split()
+    return sorted(Path(n).stem for n in names if n.endswith(".pt") and "sort" not in n)
+
+
 def _pct(x: Any) -> str:
     return "—" if x is None else f"{100 * x:.1f}%"
 
@@ -59,11 +70,14 @@ def compare(commit: str) -> list[dict[str, Any]]:
                            "unplaced_fingers_on_object": sum(bool(f.get("fingers_on_object")) for f in n["failures"]),
                            "per_object": {k: v["object_placed"] for k, v in n["per_object"].items()}}}
             if o is not None and o["episodes"] == n["episodes"] and o["seed"] == n["seed"]:
-                old_fail = {f["seed"] for f in o["failures"]}
                 row["old"] = {"place_eq21": o["rates"].get("place_eq21"), "placed": o["rates"]["object_placed"],
-                              "per_object": {k: v["object_placed"] for k, v in o["per_object"].items()}}
-                row["placed_before_not_now"] = len(new_fail - old_fail)
-                row["placed_now_not_before"] = len(old_fail - new_fail)
+                              "per_object": {k: v["object_placed"] for k, v in o["per_object"].items()},
+                              "policies_replaced_since": _changed_policies(commit, out) if row["task"] == "pick_place"
+                              else []}
+                if "failures" in o:  # files older than the failure lists have only the rates
+                    old_fail = {f["seed"] for f in o["failures"]}
+                    row["placed_before_not_now"] = len(new_fail - old_fail)
+                    row["placed_now_not_before"] = len(old_fail - new_fail)
             table.append(row)
     return table
 
@@ -74,11 +88,21 @@ def markdown(rows: list[dict[str, Any]]) -> str:
     lines = [head, "|" + "---|" * (head.count("|") - 1)]
     for r in rows:
         o, n = r.get("old"), r["new"]
-        eq = f"{_pct(o['place_eq21'])} → {_pct(n['place_eq21'])}" if o else f"— → {_pct(n['place_eq21'])}"
-        lg = f"{r['placed_before_not_now']} / {r['placed_now_not_before']}" if o else "—"
+        if r["task"] != "pick_place":
+            eq = "—"  # an episode's flag ORs over its objects (and inside pick_place it is not counted): no Eq. 21 rate
+        elif o:
+            eq = f"{_pct(o['place_eq21'])} → {_pct(n['place_eq21'])}"
+        else:
+            eq = f"— → {_pct(n['place_eq21'])}"
+        lg = f"{r['placed_before_not_now']} / {r['placed_now_not_before']}" if "placed_before_not_now" in r else "—"
+        mark = " ‡" if o and o["policies_replaced_since"] else ""
         lines.append(f"| {r['table']} | {r['manager']} | {r['episodes']} | {r['seed']} | {eq} | "
-                     f"{_pct(o['placed']) if o else '—'} | **{_pct(n['placed'])}** | {_pct(n['robosuite_placed'])} | "
+                     f"{_pct(o['placed']) + mark if o else '—'} | **{_pct(n['placed'])}** | {_pct(n['robosuite_placed'])} | "
                      f"{lg} | {n['unplaced_fingers_on_object']} |")
+    if any(r.get("old", {}).get("policies_replaced_since") for r in rows):
+        lines += ["", "‡ measured before the shipped policies were replaced by trial 0's (the old figure used other "
+                  "policies, and for `results/managers` other scripted controllers and manager): old and new differ by "
+                  "more than the criterion there."]
     lines += ["", "Per object, placed before → now (single-object tables):", "",
               "| table | manager | milk | bread | cereal | can |", "|---|---|---|---|---|---|"]
     for r in rows:

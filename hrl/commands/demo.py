@@ -29,6 +29,7 @@ def main(args: argparse.Namespace) -> int:
         print(f"episode {i} (seed {args.seed + i}): {res.object} -> bin {res.target_bin}")
         for name, first, last, reason in res.timeline():
             print(f"  {name:<8} steps {first:>4}-{last:<4} {reason}")
-        print(f"  object in its bin: {'yes' if res.object_placed else 'no'}  ({res.steps} steps, return {res.ret:.2f})")
+        print(f"  placed (in its quarter, out of the hand, at rest): {'yes' if res.object_placed else 'no'}  "
+              f"({res.steps} steps, return {res.ret:.2f})")
     print(f"{placed}/{args.episodes} episodes placed the object in its bin")
     return 0

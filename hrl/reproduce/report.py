@@ -253,8 +253,9 @@ def render(res: dict[str, Any], fig_dir: Optional[Path] = None, fig_rel: str = "
           "passes a milk or cereal box still held low in its quarter.", ""]
     if old:
         L += [f"Trial(s) {', '.join(sorted(set(old)))}: some tables were measured before the strict criterion existed "
-              "(robosuite's check was \"placed\" then) and their policies were not kept, so they show robosuite's "
-              "check only (marked †).", ""]
+              "and their policies were not kept, so they show robosuite's check only (marked †). robosuite's check "
+              "also ended those episodes then, some with the box still in the hand during place, so their Eq. 21 "
+              "is lower than the same policies would give now.", ""]
     L += ["| trial | episodes | reach | grasp | Eq. 21 | placed (strict) | robosuite's check | dropped | paper (Eq. 21) |",
           "|---|---|---|---|---|---|---|---|---|"]
     cols = ("reach_eq20", "grasp", "place_eq21")
