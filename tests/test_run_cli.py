@@ -25,6 +25,8 @@ def test_run_fixed_scripted_writes_the_documented_json(tmp_path, capsys):
 def test_bad_manager_and_missing_checkpoints_are_clear_errors(capsys):
     assert hrl_main(["run", "--manager", "genius", "--episodes", "1"]) == 2
     assert "choose one of" in capsys.readouterr().err
+    assert hrl_main(["run", "--episodes", "1", "--seed", "-5"]) == 2  # was a ValueError traceback
+    assert "--seed must be >= 0" in capsys.readouterr().err
 
 
 def test_help_lists_the_subcommands(capsys):

@@ -69,6 +69,8 @@ def main(args: argparse.Namespace) -> int:
                         "(or several, comma-separated, e.g. fixed,learned)")
     if args.episodes < 1:
         raise UserError("--episodes must be at least 1")
+    if args.seed < 0:
+        raise UserError(f"--seed must be >= 0 (numpy seeds robosuite's resets), got {args.seed}")
     from envs.tasks import get_task
 
     task = get_task(args.task)
