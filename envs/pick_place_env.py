@@ -9,7 +9,7 @@ import mujoco
 import numpy as np
 
 from envs import objects as objs
-from envs.placement import Placement, PlacementCheck
+from envs.placement import REST_SPEED, Placement, PlacementCheck
 from envs.predicates import place_done, reach_done
 from envs.layout import ACT_DIM, OBS_DIM, OBS_LAYOUT, P_EE, P_PICK
 from envs.rewards import (REACH_WEIGHTS, align_term, check_yaw_shape, energy_forces, reward_terms,
@@ -36,8 +36,9 @@ def _xyzw(wxyz: np.ndarray) -> np.ndarray:
 
 #: Outcomes of `PickPlaceEnv.object_state`, and its thresholds.
 OBJECT_STATES: tuple[str, ...] = ("placed", "upright", "toppled", "floor", "moving")
-MOVING_SPEED: float = 0.05
-"""m/s: an object faster than this is still falling or sliding (an episode that ended mid-drop)."""
+MOVING_SPEED: float = REST_SPEED
+"""m/s: an object faster than this is still falling or sliding (an episode that ended mid-drop); the strict
+criterion's rest speed (`envs.placement.REST_SPEED`, 0.05)."""
 FLOOR_DROP: float = 0.1
 """m below the bins' base: the object has left the table."""
 TOPPLE_DEG: float = 45.0
@@ -195,9 +196,7 @@ class PickPlaceEnv(gym.Env):
         """robosuite's own per-object check (`_check_success` fills `objects_in_bins`): each object of this episode
         in its bin, with the grip site more than 4.24 cm from its body origin. Reported beside the strict criterion;
         it passes a milk or cereal box still held low in its quarter."""
-        rs = self.robosuite
-        rs._check_success()
-        return {o: bool(rs.objects_in_bins[objs.OBJECTS.index(o)]) for o in self.objects}
+        return {o: self._placement.robosuite_placed(objs.OBJECTS.index(o)) for o in self.objects}
 
     def robosuite_success(self) -> bool:
         """robosuite's own success check: `_check_success()` itself for the four-object task, its per-object check
@@ -380,7 +379,7 @@ class PickPlaceEnv(gym.Env):
                 "target_bin": self.target_bin,
                 "object_held": held,
                 "object_placed": placed[self.object_name],
-                "object_placed_robosuite": self._placement.robosuite_placed(self.data, self.target_bin),
+                "object_placed_robosuite": self._placement.robosuite_placed(self.target_bin),
                 "fingers_on_object": self.fingers_on(),
                 "reach_eq20": reach_done(p_ee, p_pick),
                 "place_eq21": place_done(p_ee, self.p_place),
@@ -397,7 +396,7 @@ class PickPlaceEnv(gym.Env):
             "target_bin": self.target_bin,
             "object_held": held,
             "object_placed": self.object_placed(),
-            "object_placed_robosuite": self._placement.robosuite_placed(self.data, self.target_bin),
+            "object_placed_robosuite": self._placement.robosuite_placed(self.target_bin),
             "fingers_on_object": self.fingers_on(),
             "reach_eq20": reach_done(p_ee, p_pick),
             "place_eq21": place_done(p_ee, self.p_place),

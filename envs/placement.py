@@ -23,8 +23,8 @@ import mujoco
 import numpy as np
 
 #: m: the finger gap (sum of the two finger joints) above which the fingers count as open. Held objects leave
-#: 3.1 cm (the cereal's narrow side) to 6.6 cm (the can); released, `options.builtin.ReleaseOption` opens them to
-#: about 8 cm within 5 steps.
+#: 3.1 cm (the cereal's narrow side) to 5.1 cm (measured over the scripted pipeline); fully open they are 8 cm,
+#: which `options.builtin.ReleaseOption` reaches within its 10 opening steps.
 OPEN_GAP: float = 0.07
 #: m: grip site to object body origin beyond which the hand is away from the object whatever its fingers do.
 HAND_AWAY: float = 0.10
@@ -73,14 +73,18 @@ class PlacementCheck:
     def __init__(self, rs: Any) -> None:
         self.rs = rs
         model = rs.sim.model._model
-        self.model = model
-        g = rs.robots[0].gripper["right"]
-        self._gripper_geoms = np.array(sorted(model.geom(n).id for n in g.contact_geoms), dtype=np.int64)
-        self._object_geoms = [np.array(sorted(model.geom(n).id for n in o.contact_geoms), dtype=np.int64)
-                              for o in rs.objects]
         robot = rs.robots[0]
+        #: geom id -> whether it is a gripper geom, and per object (robosuite's index) whether it is that object's
+        self._is_gripper = self._mask(model, robot.gripper["right"].contact_geoms)
+        self._is_object = [self._mask(model, o.contact_geoms) for o in rs.objects]
         self._finger_qpos = np.asarray(robot._ref_gripper_joint_pos_indexes["right"])
         self._site = int(robot.eef_site_id["right"])
+
+    @staticmethod
+    def _mask(model: mujoco.MjModel, names: Any) -> np.ndarray:
+        m = np.zeros(model.ngeom, dtype=bool)
+        m[[model.geom(n).id for n in names]] = True
+        return m
 
     def finger_gap(self, data: mujoco.MjData) -> float:
         """m: the Panda's finger gap (the two finger joints' positions, one positive, one negative)."""
@@ -89,14 +93,11 @@ class PlacementCheck:
 
     def touching(self, data: mujoco.MjData, i: int) -> bool:
         """Whether any gripper geom is in contact with object `i` now (MuJoCo's contact list)."""
-        n = data.ncon
-        if n == 0:
+        if data.ncon == 0:
             return False
-        pairs = data.contact.geom[:n]
-        g, o = self._gripper_geoms, self._object_geoms[i]
-        a = np.isin(pairs[:, 0], g) & np.isin(pairs[:, 1], o)
-        b = np.isin(pairs[:, 1], g) & np.isin(pairs[:, 0], o)
-        return bool(np.any(a | b))
+        pairs = data.contact.geom[:data.ncon]
+        g, o = self._is_gripper[pairs], self._is_object[i][pairs]  # (ncon, 2) each
+        return bool(np.any((g[:, 0] & o[:, 1]) | (g[:, 1] & o[:, 0])))
 
     def in_quarter(self, data: mujoco.MjData, i: int) -> bool:
         """robosuite's bin bounds for object `i` (its body origin in its quarter, below the walls' top band)."""
@@ -106,36 +107,34 @@ class PlacementCheck:
         rs = self.rs
         return int(rs.obj_body_id[rs.objects[i].name])
 
-    def robosuite_placed(self, data: mujoco.MjData, i: int) -> bool:
-        """robosuite's own per-object test from `_check_success`: in its bin and `1 - tanh(10 d) < 0.6`, d the grip
-        site's distance to the body origin (d > 4.24 cm)."""
-        d = float(np.linalg.norm(data.site_xpos[self._site] - data.xpos[self._body(i)]))
-        return self.in_quarter(data, i) and (1 - np.tanh(10.0 * d)) < 0.6
+    def robosuite_placed(self, i: int) -> bool:
+        """robosuite's own check for object `i`: `_check_success` (in its bin and `1 - tanh(10 d) < 0.6`, d the grip
+        site's distance to the body origin, so d > 4.24 cm), as it fills `objects_in_bins`."""
+        self.rs._check_success()
+        return bool(self.rs.objects_in_bins[i])
+
+    def at_rest(self, data: mujoco.MjData, i: int) -> bool:
+        v = data.cvel[self._body(i)]  # (angular, linear) about the object's centre of mass
+        return bool(np.linalg.norm(v[3:]) < REST_SPEED and np.linalg.norm(v[:3]) < REST_SPIN)
+
+    def fingers_open(self, data: mujoco.MjData) -> bool:
+        return self.finger_gap(data) >= OPEN_GAP
+
+    def hand_away(self, data: mujoco.MjData, i: int) -> bool:
+        return float(np.linalg.norm(data.site_xpos[self._site] - data.xpos[self._body(i)])) > HAND_AWAY
 
     def placed(self, data: mujoco.MjData, i: int) -> bool:
         """The strict criterion alone, cheapest test first (most steps of an episode fail the first)."""
-        if not self.in_quarter(data, i):
-            return False
-        b = self._body(i)
-        v = data.cvel[b]
-        if np.linalg.norm(v[3:]) >= REST_SPEED or np.linalg.norm(v[:3]) >= REST_SPIN:
-            return False
-        if self.touching(data, i):
-            return False
-        return self.finger_gap(data) >= OPEN_GAP or self._hand_distance(data, b) > HAND_AWAY
-
-    def _hand_distance(self, data: mujoco.MjData, body: int) -> float:
-        return float(np.linalg.norm(data.site_xpos[self._site] - data.xpos[body]))
+        return (self.in_quarter(data, i) and self.at_rest(data, i) and not self.touching(data, i)
+                and (self.fingers_open(data) or self.hand_away(data, i)))
 
     def evaluate(self, data: mujoco.MjData, i: int) -> Placement:
         """Every part of the criterion for object `i` (for logs and failure breakdowns)."""
-        b = self._body(i)
-        v = data.cvel[b]
         return Placement(
             in_quarter=self.in_quarter(data, i),
             touching=self.touching(data, i),
-            fingers_open=self.finger_gap(data) >= OPEN_GAP,
-            hand_away=self._hand_distance(data, b) > HAND_AWAY,
-            at_rest=bool(np.linalg.norm(v[3:]) < REST_SPEED and np.linalg.norm(v[:3]) < REST_SPIN),
-            robosuite_placed=self.robosuite_placed(data, i),
+            fingers_open=self.fingers_open(data),
+            hand_away=self.hand_away(data, i),
+            at_rest=self.at_rest(data, i),
+            robosuite_placed=self.robosuite_placed(i),
         )

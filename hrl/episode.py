@@ -180,7 +180,6 @@ def run_episode(
 def _finish(res: EpisodeResult, base: Any, objects: tuple[str, ...], multi: bool) -> None:
     """Fill the episode's outcome from the env's end state: the strict criterion, robosuite's check beside it, the
     final contact state and where each object lies (fake envs in unit tests may lack the placement methods)."""
-    placement = getattr(base, "placement", None)
     if multi:
         res.objects_placed = dict(base.placed_objects())
         res.object_placed = bool(base.all_placed())
@@ -190,24 +189,21 @@ def _finish(res: EpisodeResult, base: Any, objects: tuple[str, ...], multi: bool
             res.end_states[o] = base.object_state()
         base.select(current)
         res.end_state = "placed" if res.object_placed else "unplaced"
-        if placement is not None:
-            parts = {o: placement(o) for o in objects}
-            res.robosuite_placed = bool(base.robosuite_success())
-            res.fingers_on_object = any(p.touching for p in parts.values())
-            res.unplaced_because = sorted({f"{o}:{w}" for o, p in parts.items() if not p.placed for w in p.why_not()})
-        else:
-            res.robosuite_placed = res.object_placed
-        return
-    res.object_placed = bool(base.object_placed())
-    state = getattr(base, "object_state", None)
-    res.end_state = state() if state is not None else ("placed" if res.object_placed else "")
-    if placement is not None:
-        p = placement()
-        res.robosuite_placed = bool(p.robosuite_placed)
-        res.fingers_on_object = bool(p.touching)
-        res.unplaced_because = [] if p.placed else p.why_not()
     else:
+        res.object_placed = bool(base.object_placed())
+        state = getattr(base, "object_state", None)
+        res.end_state = state() if state is not None else ("placed" if res.object_placed else "")
+    placement = getattr(base, "placement", None)
+    if placement is None:
         res.robosuite_placed = res.object_placed
+        return
+    parts = {o: placement(o) for o in objects}
+    res.robosuite_placed = bool(base.robosuite_success())
+    res.fingers_on_object = any(p.touching for p in parts.values())
+    if multi:
+        res.unplaced_because = sorted({f"{o}:{w}" for o, p in parts.items() if not p.placed for w in p.why_not()})
+    else:
+        res.unplaced_because = parts[objects[0]].why_not()
 
 
 def _offset(on_step: StepHook, t0: int) -> StepHook:

@@ -22,6 +22,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "scripts"))
 
+from hrl.reproduce.report import _pct  # noqa: E402
 from remeasure_placed import JOBS, done  # noqa: E402
 
 
@@ -46,10 +47,6 @@ def _changed_policies(commit: str, path: str) -> list[str]:
         return []
     names = git("diff", "--name-only", wrote, commit, "--", "hrl/assets").split()
     return sorted(Path(n).stem for n in names if n.endswith(".pt") and "sort" not in n)
-
-
-def _pct(x: Any) -> str:
-    return "—" if x is None else f"{100 * x:.1f}%"
 
 
 def compare(commit: str) -> list[dict[str, Any]]:
