@@ -10,7 +10,7 @@ from envs.startup import prepare as _prepare
 _prepare()  # before anything imports mujoco or robosuite: the GL backend and a quiet robosuite
 
 from envs.layout import ACT_DIM, OBS_DIM, OBS_LAYOUT  # noqa: E402
-from envs.objects import GRASP, OBJECTS, RELEASE_HEIGHT
+from envs.objects import GRASP, OBJECTS
 from envs.pick_place_env import PickPlaceEnv
 from envs.tasks import TASKS, Task, get_task, register_task
 from envs.scene import CONTROL_FREQ, HORIZON, TORQUE_SCALE
@@ -18,7 +18,7 @@ from hrl.errors import UserError
 
 __all__ = [
     "ACT_DIM", "CONTROL_FREQ", "GRASP", "HORIZON", "OBJECTS", "OBS_DIM", "OBS_LAYOUT",
-    "PickPlaceEnv", "RELEASE_HEIGHT", "TASKS", "TORQUE_SCALE", "Task", "get_task", "register_task", "make", "make_vec", "validate",
+    "PickPlaceEnv", "TASKS", "TORQUE_SCALE", "Task", "get_task", "register_task", "make", "make_vec", "validate",
 ]
 
 

@@ -1,4 +1,4 @@
-"""Per-object data: the grasp point that defines P_pick, and the release point that defines P_place."""
+"""Per-object data: the grasp point that defines P_pick, and the grasp yaw (P_place: `envs.place_goal`)."""
 
 from __future__ import annotations
 
@@ -41,16 +41,6 @@ GRASP: dict[str, GraspSpec] = {
     "cereal": GraspSpec(offset=(0.0, 0.0, 0.055), close_axis_yaw=np.pi / 2),
     "can": GraspSpec(offset=(0.0, 0.0, 0.0), close_axis_yaw=None),
 }
-
-#: Height of P_place above the target bin's base (m). robosuite puts bin2's base at z = 0.8 m. At
-#: 0.15 m the bottom of the tallest held object (milk, 12.5 cm below its grasp point) clears the
-#: bin floor, and a released object drops a few centimetres into its quarter of the bin.
-RELEASE_HEIGHT: float = 0.15
-#: Horizontal distance (m) from the robot's base axis beyond which P_place is pulled toward the robot.
-MAX_REACH_XY: float = 0.74
-#: How far inside its bin quarter's edges (m) a pulled P_place stays.
-RELEASE_MARGIN: float = 0.03
-
 
 def grasp_point(obj: str, body_pos: np.ndarray, body_rot: np.ndarray) -> np.ndarray:
     """P_pick for `obj` given its body position (3,) in m and rotation matrix (3, 3)."""
@@ -157,23 +147,3 @@ def wrist_feasible_yaw(yaw: float, start_yaw: float, start_q7: float) -> float:
     if abs(start_q7 - turn) > WRIST_LIMIT + WRIST_SLACK:
         return float(yaw + np.pi)
     return float(yaw)
-
-
-def release_point(lo: np.ndarray, hi: np.ndarray, base_xy: np.ndarray, bin_base_z: float) -> np.ndarray:
-    """P_place (3,) in m: RELEASE_HEIGHT above the target bin quarter [lo, hi] (x, y), near its centre.
-
-    The centre is used where the Panda can reach it with the gripper pointing down. The can's
-    quarter is centred 0.86 m from the robot's base axis, beyond that reach (about 0.80 m at the
-    release height), so a centre further than MAX_REACH_XY from `base_xy` is pulled toward the base,
-    as far as RELEASE_MARGIN inside the quarter's edges allows.
-    """
-    lo, hi, base_xy = (np.asarray(v, dtype=np.float64) for v in (lo, hi, base_xy))
-    c = (lo + hi) / 2
-    d = c - base_xy
-    dist = float(np.linalg.norm(d))
-    if dist > MAX_REACH_XY:
-        u = d / dist
-        # largest pull t along -u that keeps c - t u inside [lo + margin, hi - margin]
-        room = np.where(u > 0, c - (lo + RELEASE_MARGIN), (hi - RELEASE_MARGIN) - c) / np.maximum(np.abs(u), 1e-9)
-        c = c - u * min(dist - MAX_REACH_XY, float(room.min()))
-    return np.array([c[0], c[1], bin_base_z + RELEASE_HEIGHT])

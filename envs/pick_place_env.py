@@ -9,6 +9,7 @@ import mujoco
 import numpy as np
 
 from envs import objects as objs
+from envs import place_goal
 from envs.placement import REST_SPEED, Placement, PlacementCheck
 from envs.predicates import place_done, reach_done
 from envs.layout import ACT_DIM, OBS_DIM, OBS_LAYOUT, P_EE, P_PICK
@@ -148,6 +149,21 @@ class PickPlaceEnv(gym.Env):
         self.bin_half = np.asarray(rs.bin_size[:2], dtype=np.float64) / 2
         #: The strict "placed" criterion (`envs.placement`): in its quarter, out of the hand, at rest.
         self._placement = PlacementCheck(rs)
+        #: P_place per object (robosuite's index), from the objects', gripper's and bin's collision geometry
+        #: (`envs.place_goal`).
+        self.p_places: tuple[np.ndarray, ...] = self._release_points()
+
+    def _release_points(self) -> tuple[np.ndarray, ...]:
+        rs, m = self.robosuite, self.model
+        gripper = [m.geom(n).id for n in rs.robots[0].gripper["right"].contact_geoms]
+        depth = place_goal.gripper_depth(m, self.data, self.refs.site_id, gripper)
+        bin2 = m.body("bin2").id
+        out = []
+        for i, o in enumerate(rs.objects):
+            shape = place_goal.held_shape(m, rs.obj_body_id[o.name], objs.GRASP[objs.OBJECTS[i]].offset)
+            quarter = place_goal.bin_quarter(m, self.data, bin2, rs.target_bin_placements[i][:2])
+            out.append(place_goal.release_point(shape, quarter, self._base_xy, depth))
+        return tuple(out)
 
     def _setup_object(self) -> None:
         rs = self.robosuite
@@ -156,9 +172,8 @@ class PickPlaceEnv(gym.Env):
         self.target_bin: int = i
         self._obj_body = rs.obj_body_id[rs.objects[i].name]
         self._obj_model = rs.objects[i]
-        centre = rs.target_bin_placements[i][:2]
-        quarter = np.asarray(rs.bin_size[:2], dtype=np.float64) / 4
-        self.p_place = objs.release_point(centre - quarter, centre + quarter, self._base_xy, self._bin_base_z)
+        #: P_place (3,), m: the selected object's release point (`envs.place_goal`).
+        self.p_place = self.p_places[i]
 
     # ------------------------------------------------------------------ objects
     @property
@@ -407,6 +422,8 @@ class PickPlaceEnv(gym.Env):
         if self._needs_reset:
             raise RuntimeError("call reset() before step(): the episode has ended or never started")
         a = self.check_action(action)
+        if self.task_spec.gripper is not None:
+            a[7] = self.task_spec.gripper
         self.advance(a)
         self._t += 1
         obs = self.observe()

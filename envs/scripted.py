@@ -154,11 +154,38 @@ def waypoint(p_ee: np.ndarray, goal: np.ndarray, hover: float, tol_xy: float = 0
     return carrot(p_ee, goal, 0.01)
 
 
-def transfer_waypoint(p_ee: np.ndarray, goal: np.ndarray, safe_z: float, tol_xy: float = 0.03) -> np.ndarray:
-    """Carry over an obstacle: rise to `safe_z`, move across at that height, then descend to `goal`."""
-    far = np.linalg.norm(p_ee[:2] - goal[:2]) > tol_xy
-    if far and p_ee[2] < safe_z - 0.03:
-        return np.array([p_ee[0], p_ee[1], safe_z])
-    if far:
-        return np.array([goal[0], goal[1], safe_z])
-    return goal
+class Transfer:
+    """Carry over an obstacle to `goal`: rise to `safe_z`, move across at that height, then descend.
+
+    A state machine, not a function of the hand's position alone: descending, the hand goes back up only when
+    it is more than `back_off` from the goal horizontally, not at `tol_xy`. A stateless rule (rise whenever
+    more than `tol_xy` off) climbed back to `safe_z` whenever the descent overshot by a few centimetres, and
+    in 2 of 40 cereal places the arm then stalled at a joint limit, 16 cm from P_place. The target is a
+    carrot at most `step` ahead of the hand (`carrot`), which caps the carry's speed and its overshoot.
+    """
+
+    def __init__(self, safe_z: float, tol_xy: float = 0.03, back_off: float = 0.08, step: float = 0.05) -> None:
+        self.safe_z, self.tol_xy, self.back_off, self.step = safe_z, tol_xy, back_off, step
+        self.phase = "lift"
+
+    def reset(self) -> None:
+        self.phase = "lift"
+
+    def target(self, p_ee: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        """The next target (3,), m, for the hand at `p_ee` (3,) on its way to `goal` (3,)."""
+        off_xy = float(np.linalg.norm(p_ee[:2] - goal[:2]))
+        if self.phase == "lift" and p_ee[2] >= self.safe_z - 0.03:
+            self.phase = "carry"
+        if self.phase == "lift" and off_xy <= self.tol_xy:
+            self.phase = "descend"  # already above the goal
+        if self.phase == "carry" and off_xy < self.tol_xy:
+            self.phase = "descend"
+        if self.phase == "descend" and off_xy > self.back_off:
+            self.phase = "lift"
+        if self.phase == "lift":
+            t = np.array([p_ee[0], p_ee[1], self.safe_z])
+        elif self.phase == "carry":
+            t = np.array([goal[0], goal[1], self.safe_z])
+        else:
+            t = np.asarray(goal, dtype=np.float64)
+        return carrot(np.asarray(p_ee, dtype=np.float64), t, self.step)

@@ -15,6 +15,7 @@ import numpy as np
 
 from envs.rewards import PLACE_WEIGHTS, REACH_WEIGHTS
 from envs.scene import HORIZON
+from envs.scripted import GRASP_ACTION
 from hrl.errors import UserError
 
 if TYPE_CHECKING:
@@ -100,6 +101,9 @@ class Task:
         order: the order in which a fixed manager takes the objects (None: `objects`).
         reward_terms: the named reward terms of the step info's "reward_terms" (Eq. 12-18; opt-in extras).
         description: one line for `--help` and docs.
+        gripper: the gripper action (Eq. 11) of every step, whatever the policy's eighth action says; None: the
+            policy's. `place` holds it at the grasp's +0.5, so that the object cannot leave the hand before Eq. 21
+            (the release option opens it); the place option does the same inside the pipeline.
     """
 
     name: str
@@ -116,6 +120,7 @@ class Task:
     """The order in which a fixed manager takes the objects (None: `objects`)."""
     reward_terms: tuple[str, ...] = ("r_x", "r_y", "r_z", "r_energy")
     description: str = ""
+    gripper: Optional[float] = None
 
     def __post_init__(self) -> None:
         if self.start not in STARTS:
@@ -131,6 +136,9 @@ class Task:
         """Whether several objects share the scene (one is selected at a time: `PickPlaceEnv.select`)."""
         return self.objects is not None
 
+
+#: The gripper action (Eq. 11) that holds a grasped object: the grasp's closing command (section 4.3).
+HOLD_GRIPPER: float = float(GRASP_ACTION[7])
 
 #: Horizon of the full single-object task: reach (300) + grasp (30) + place (300) + release (40), rounded up.
 PICK_PLACE_HORIZON: int = 700
@@ -181,8 +189,9 @@ register_task(Task("reach", None, "home", goal_pick, on_info("reach_eq20"), eq20
                    options=("reach",),
                    description="reach the object's grasp point from home; terminates on Eq. 20"))
 register_task(Task("place", None, "held", goal_place, on_info("place_eq21"), eq21, HORIZON,
-                   options=("place",),
-                   description="carry the held object to its release point; terminates on Eq. 21"))
+                   options=("place",), gripper=HOLD_GRIPPER,
+                   description="carry the held object to its release point, gripper held closed; terminates on "
+                               "Eq. 21"))
 register_task(sort_task())
 register_task(sort_task(("can", "bread")))
 register_task(sort_task(("cereal", "milk")))

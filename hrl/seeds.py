@@ -55,3 +55,13 @@ PER_OBJECT_OFFSETS: dict[str, int] = {"milk": 0, "bread": 100_000, "cereal": 200
 def per_object_seed(obj: str) -> int:
     """The first reset seed of the learned manager's row for object `obj`."""
     return PER_OBJECT_BASE + PER_OBJECT_OFFSETS[obj]
+
+
+#: Test seeds of the scripted place's feasibility check (issue 23: Eq. 21 in at least 99% of 200 episodes per object,
+#: `hrl eval-option place --checkpoint scripted --object O --seed S`), one block per object.
+SCRIPTED_PLACE_BASE: int = TEST_BASE + 70 * TRIAL_STRIDE
+
+
+def scripted_place_seed(obj: str) -> int:
+    """The `--seed` of the scripted place's feasibility row for object `obj` (eval-option adds its own offset)."""
+    return SCRIPTED_PLACE_BASE + PER_OBJECT_OFFSETS[obj]

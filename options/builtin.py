@@ -9,6 +9,7 @@ import numpy as np
 from envs.layout import GRIPPER_QPOS, OBS_LAYOUT, P_EE, P_PICK, QDOT
 from envs.scripted import grasp_action
 from envs.start_states import CLOSED_WIDTH, GRASP_STEPS
+from envs.tasks import HOLD_GRIPPER
 from options.base import Option, Reason
 from options.policies import Policy, ScriptedRetreat
 from options.predicates import place_done, reach_done
@@ -68,6 +69,13 @@ class PlaceOption(_PolicyOption):
 
     def can_start(self, obs: np.ndarray, info: Mapping[str, Any]) -> bool:
         return bool(info.get("object_held", False)) and not place_done(obs[P_EE], obs[_P_PLACE])
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        """The policy's action with the gripper held closed (`envs.tasks.HOLD_GRIPPER`, as the place task trains
+        it): the object leaves the hand only when release opens it."""
+        a = super().act(obs).copy()
+        a[7] = HOLD_GRIPPER
+        return a
 
     def termination(self, obs: np.ndarray, info: Mapping[str, Any]) -> Optional[Reason]:
         if not info.get("object_in_hand", True):

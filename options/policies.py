@@ -6,13 +6,14 @@ from typing import Any, Callable, Optional, Protocol
 
 import numpy as np
 
-from envs.scripted import OPEN, pd_action, transfer_waypoint
+from envs.scripted import GRASP_ACTION, OPEN, Transfer, pd_action
 from envs.start_states import scripted_reach_action
 
 Policy = Callable[[np.ndarray], np.ndarray]
 
 #: The scripted placer carries the object at this grip-site height over the bin walls (m). The
-#: walls rise 0.1 m above the bins' base (z = 0.8 m) and the milk hangs 12.5 cm below the grip site.
+#: walls' tops are at z = 0.90 m and the cereal, the deepest held object, hangs 13.0 cm below the grip
+#: site (`envs.place_goal`): 5 cm to spare.
 SAFE_Z: float = 1.08
 
 
@@ -64,19 +65,21 @@ class ScriptedReach:
 
 
 class ScriptedPlace:
-    """The fallback place policy: lift to SAFE_Z, carry over the wall, descend to P_place, gripper closed."""
+    """The fallback place policy: lift to SAFE_Z, carry over the wall, descend to P_place (`envs.scripted.Transfer`),
+    gripper closing as the grasp closes it."""
 
-    def __init__(self, grip: float = 0.5) -> None:
+    def __init__(self, grip: float = float(GRASP_ACTION[7])) -> None:
         self.env: Any = None
         self.grip = grip
+        self.path = Transfer(SAFE_Z)
 
     def bind(self, env: Any) -> None:
         self.env = env
+        self.path.reset()
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         e = self.env
-        p_ee = e.data.site_xpos[e.refs.site_id]
-        target = transfer_waypoint(p_ee, e.p_place, SAFE_Z)
+        target = self.path.target(e.data.site_xpos[e.refs.site_id], e.p_place)
         return pd_action(e.model, e.data, e.refs, target, e.torque_scale, None, gripper=self.grip)
 
 

@@ -28,14 +28,14 @@ def test_observation_matches_robosuite_slice_by_slice(reach_can):
     np.testing.assert_allclose(obs[L["qdot"]], ro["robot0_joint_vel"], atol=1e-5)
     np.testing.assert_allclose(obs[L["gripper"]][:2], ro["robot0_gripper_qpos"], atol=1e-6)
     np.testing.assert_allclose(obs[L["gripper"]][2:], ro["robot0_gripper_qvel"], atol=1e-5)
-    # P_place sits RELEASE_HEIGHT above the can's bin quarter, pulled from its centre toward the robot
+    # P_place lies in the can's bin quarter, pulled from its centre toward the robot, above the walls (envs.place_goal)
     rs = env.robosuite
     centre = rs.target_bin_placements[rs.object_id][:2]
     quarter = np.asarray(rs.bin_size[:2]) / 4
     p = obs[L["p_place"]]
     assert np.all(p[:2] > centre - quarter + 0.029) and np.all(p[:2] < centre + quarter - 0.029)
     assert np.linalg.norm(p[:2] - env._base_xy) < np.linalg.norm(centre - env._base_xy)
-    assert p[2] == pytest.approx(rs.bin2_pos[2] + envs.RELEASE_HEIGHT)
+    assert rs.bin2_pos[2] + 0.10 < p[2] < rs.bin2_pos[2] + 0.15
     assert obs.dtype == np.float32 and obs.shape == (52,)
 
 

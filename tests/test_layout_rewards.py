@@ -101,18 +101,6 @@ def test_grasp_yaw_turns_diagonal_in_a_corner_where_no_wall_parallel_yaw_fits():
     assert grasp_yaw("cereal", 0.3, corner, np.zeros(2), half) == pytest.approx(0.3 + np.pi / 2)
 
 
-def test_release_point_is_the_centre_when_reachable_and_pulled_in_otherwise():
-    from envs.objects import MAX_REACH_XY, RELEASE_HEIGHT, RELEASE_MARGIN, release_point
-
-    base = np.array([-0.5, -0.1])
-    lo, hi = np.array([-0.095, 0.035]), np.array([0.1, 0.28])  # a quarter 0.57 m away: unchanged
-    np.testing.assert_allclose(release_point(lo, hi, base, 0.8), [0.0025, 0.1575, 0.8 + RELEASE_HEIGHT])
-    lo, hi = np.array([0.1, 0.28]), np.array([0.295, 0.525])  # the can's quarter, centre 0.86 m away
-    p = release_point(lo, hi, base, 0.8)
-    assert np.linalg.norm(p[:2] - base) < 0.86 and np.linalg.norm(p[:2] - base) >= MAX_REACH_XY
-    assert np.all(p[:2] >= lo + RELEASE_MARGIN - 1e-9) and np.all(p[:2] <= hi - RELEASE_MARGIN + 1e-9)
-
-
 def test_abs_yaw_term_has_the_same_slope_at_every_error():
     assert yaw_term(0.0, 0.1, "abs") == 0.0
     assert yaw_term(np.pi / 2, 0.1, "abs") == pytest.approx(-0.1)

@@ -34,7 +34,7 @@ def run(tmp_path_factory):
     budget = d / "tiny.json"
     budget.write_text(json.dumps(TINY))
     argv = ["reproduce", "--trials", "1", "--out", str(d / "out"), "--budget", str(budget),
-            "--results", str(d / "docs" / "RESULTS.md")]
+            "--results", str(d / "docs" / "RESULTS.md"), "--keep", str(d / "kept")]
     assert hrl_main(argv) == 0
     return d, argv
 
@@ -95,8 +95,36 @@ def test_second_call_skips_and_an_interrupted_training_resumes(run, capsys):
     for p in (place / "policy.pt", place / "curve.json", place / "ckpt_000000200.pt", out / "table2_fixed.json"):
         p.unlink()
     assert ckpt.newest(place).name == "ckpt_000000100.pt"
-    assert hrl_main(argv) == 0
+    assert hrl_main(argv[:-1] + ["none"]) == 0  # this machine's OUT alone (the kept copies would fill it)
     err = capsys.readouterr().err
     assert "6 of 8 stages done, 2 to run" in err and "resumed from ckpt_000000100.pt at step 100" in err
     assert ckpt.load(place / "policy.pt")["step"] == 200 and (out / "table2_fixed.json").is_file()
     assert all(p.stat().st_mtime_ns == t for p, t in keep.items())  # finished stages untouched
+
+
+def test_a_new_machine_continues_from_the_kept_artifacts(run, capsys):
+    """The kept folder (committed) holds each finished stage's small files; with OUT deleted and one kept table
+    removed, the same command restores the rest and runs only that stage."""
+    import shutil
+
+    d, argv = run
+    kept = d / "kept"
+    t = kept / "trial0"
+    for p in (t / "reach" / "policy.pt", t / "reach" / "config.json", t / "reach" / "episodes.json",
+              t / "place" / "policy.pt", t / "table1_reach.json", t / "table2_fixed.json", t / "stages.json",
+              kept / "shared" / "reach_recovery" / "policy.pt", kept / "shared" / "manager" / "model_0.pt",
+              kept / "results.json"):
+        assert p.is_file(), p
+    assert not list(kept.rglob("ckpt_*.pt")) and not list(kept.rglob("events.out.tfevents.*"))
+    policy = t / "place" / "policy.pt"
+    mtime = policy.stat().st_mtime_ns
+    shutil.rmtree(d / "out")
+    (t / "table2_fixed.json").unlink()
+    capsys.readouterr()
+    assert hrl_main(argv) == 0
+    err = capsys.readouterr().err
+    assert "files of finished stages restored" in err and "7 of 8 stages done, 1 to run" in err
+    assert "table2_fixed" in err and "train reach" not in err
+    assert (t / "table2_fixed.json").is_file() and policy.stat().st_mtime_ns == mtime
+    res = json.loads((d / "out" / "results.json").read_text())
+    assert len(res["trials"]["0"]["curves"]["reach"]) >= 1  # Figure 7 from the kept episodes.json

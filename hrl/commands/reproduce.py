@@ -17,6 +17,9 @@ this machine, with the cores split between them.
 
 OUT gets trial<k>/ (run folders, table JSONs, stages.json with the wall-clock per stage) and shared/;
 OUT/results.json collects them, and --results (docs/RESULTS.md) with its figures is generated from it.
+Each finished stage's small artifacts (policies, configs, curves, tables) are copied to --keep
+(results/reproduce, committed): on a new machine, or after `logs/` is deleted, the same command restores
+them into OUT first and runs only the stages that are missing.
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ import os
 import subprocess
 import sys
 from pathlib import Path
+from typing import Optional
 
 NAME = "reproduce"
 HELP = "train and evaluate the paper's trials (Tables 1-2, Figures 7-8) and generate docs/RESULTS.md; resumable"
@@ -35,6 +39,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--trials", type=int, default=4, help="trials 0..N-1 (default 4, as the paper)")
     p.add_argument("--trial", type=int, default=None, metavar="K", help="run trial K only (see above)")
     p.add_argument("--out", default="logs/reproduce", metavar="DIR", help="output folder (default logs/reproduce)")
+    p.add_argument("--keep", default="results/reproduce", metavar="DIR|none",
+                   help="folder (committed) that gets each finished stage's small artifacts: policies, configs, "
+                        "curves, tables; OUT is filled from it first, so a new machine skips every finished stage "
+                        "(default results/reproduce; none: OUT only)")
     p.add_argument("--parallel", type=int, default=1, metavar="N", help="trials run at once (default 1)")
     p.add_argument("--budget", default=None, metavar="FILE",
                    help="JSON of `hrl.reproduce.Budget` fields: episodes per table, manager iterations, per-stage "
@@ -57,8 +65,11 @@ def main(args: argparse.Namespace) -> int:
     if args.trial is not None and not 0 <= args.trial:
         raise UserError("--trial must be >= 0")
     out = Path(args.out)
+    keep = None if args.keep in ("none", "") else Path(args.keep)
+    if keep is not None and keep.resolve() == out.resolve():
+        raise UserError("--keep must be another folder than --out (it gets copies of OUT's finished artifacts)")
     budget = Budget.from_file(args.budget)
-    report = (lambda: None) if args.no_report else (lambda: _report(out, budget, Path(args.results)))
+    report = (lambda: None) if args.no_report else (lambda: _report(out, budget, Path(args.results), keep))
     if args.report_only:
         if args.from_json:
             from hrl.reproduce.report import write_report
@@ -73,18 +84,21 @@ def main(args: argparse.Namespace) -> int:
         code = _parallel(args, trials)
         if code:
             return code
-    plan = Plan(out, trials, budget, include_shared=args.trial in (None, 0))
+    plan = Plan(out, trials, budget, include_shared=args.trial in (None, 0), keep=keep)
     code = plan.run(on_stage_done=report)
     report()
     return code
 
 
-def _report(out: Path, budget, results: Path) -> None:
+def _report(out: Path, budget, results: Path, keep: Optional[Path] = None) -> None:
+    from hrl.reproduce.keep import copy_atomic
     from hrl.reproduce.report import write_report, write_results
 
     if not out.is_dir():
         return
     res = write_results(out, budget.to_dict())
+    if keep is not None:
+        copy_atomic(res, keep / "results.json")
     write_report(res, results)
     print(f"reproduce: wrote {res} and {results}", file=sys.stderr)
 
@@ -97,7 +111,8 @@ def _parallel(args: argparse.Namespace, trials: list[int]) -> int:
     while pending or running:
         while pending and len(running) < args.parallel:
             k = pending.pop(0)
-            cmd = [sys.executable, "-m", "hrl.cli", "reproduce", "--trial", str(k), "--out", args.out, "--no-report"]
+            cmd = [sys.executable, "-m", "hrl.cli", "reproduce", "--trial", str(k), "--out", args.out, "--no-report",
+                   "--keep", args.keep]
             if args.budget:
                 cmd += ["--budget", args.budget]
             print(f"reproduce: trial {k} in its own process ({threads} threads)", file=sys.stderr)

@@ -26,10 +26,12 @@ def _read(path: Path) -> Optional[dict[str, Any]]:
     return json.loads(path.read_text()) if path.is_file() else None
 
 
-def _episodes_from_events(run_dir: Path) -> list[list[float]]:
-    """[[env step, episode return, success 0/1], ...] from the run's TensorBoard event files."""
+def episodes_from_events(run_dir: Path) -> list[list[float]]:
+    """[[env step, episode return, success 0/1], ...] from the run's TensorBoard event files, or, without them (a
+    run folder restored from the kept artifacts, `hrl.reproduce.keep`), from its `episodes.json`."""
     if not run_dir.is_dir() or not list(run_dir.glob("events.out.tfevents.*")):
-        return []
+        kept = run_dir / "episodes.json"
+        return json.loads(kept.read_text()) if kept.is_file() else []
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
     acc = EventAccumulator(str(run_dir), size_guidance={"scalars": 0})
@@ -141,7 +143,7 @@ def collect(out: Path, budget: dict[str, Any]) -> dict[str, Any]:
             "learned_drop03": _trim_eval(_read(d / "learned_drop03.json")),
             "stages": _stages(d),
             "recipes": {"reach": _recipe(d / "reach"), "place": _recipe(d / "place")},
-            "curves": {"reach": _episodes_from_events(d / "reach"), "place": _episodes_from_events(d / "place")},
+            "curves": {"reach": episodes_from_events(d / "reach"), "place": episodes_from_events(d / "place")},
         }
     shared = out / "shared"
     return {

@@ -135,6 +135,9 @@ class Plan:
     budget: Budget
     include_shared: bool = True
     log: Callable[[str], None] = field(default=lambda s: print(s, file=sys.stderr, flush=True))
+    keep: Optional[Path] = None
+    """The committed folder of finished stages' small artifacts (`hrl.reproduce.keep`): OUT is filled from it before
+    anything runs, and each stage that finishes is copied there. None: OUT only."""
 
     # ------------------------------------------------------------------ one trial
     def trial_stages(self, t: Trial) -> list[tuple[str, Path, Callable[[], int]]]:
@@ -216,6 +219,12 @@ class Plan:
         """Run every pending stage; returns 0, or the first failing stage's exit status."""
         from hrl.runlock import RunLock
 
+        if self.keep is not None:
+            from hrl.reproduce.keep import restore
+
+            restored = restore(self.out, self.keep)
+            if restored:
+                self.log(f"reproduce: {len(restored)} files of finished stages restored from {self.keep}")
         stages = self.all_stages()
         pending = [s for s in stages if not s[2].exists()]
         self.log(f"reproduce: {len(stages) - len(pending)} of {len(stages)} stages done, {len(pending)} to run "
@@ -239,6 +248,10 @@ class Plan:
                 self.log(f"reproduce: {where} {name} failed (exit {code}); fix it and run the same command again")
                 return code
             _record(folder / "stages.json", name, wall, _stage_extra(name, artifact))
+            if self.keep is not None:
+                from hrl.reproduce.keep import keep_stage
+
+                keep_stage(self.out, self.keep, artifact)
             if on_stage_done is not None:
                 on_stage_done()
         return 0
