@@ -4,7 +4,7 @@ criterion, against the same file as committed before the criterion (robosuite's 
 Per table row: Eq. 21 and placed before; Eq. 21, placed (strict) and robosuite's check now; and, from the two
 failure lists (same seeds), the episodes placed before and not now, and the reverse. Writes
 results/placed/comparison.json and prints a Markdown table (docs/PLACED.md holds it). Then refreshes trial 0's
-tables in results/reproduce/results.json and regenerates docs/RESULTS.md from it.
+tables in results/reproduce/before_place_goal/results.json and regenerates the report beside it.
 
     python scripts/compare_placed.py --before 7761596
 """
@@ -118,27 +118,29 @@ def markdown(rows: list[dict[str, Any]]) -> str:
 
 
 def refresh_results() -> None:
-    """Trial 0's re-measured tables into results/reproduce/results.json, then docs/RESULTS.md from it."""
+    """Trial 0's re-measured tables into results/reproduce/before_place_goal/results.json (the trials of the goal before
+    issue 23's per-object P_place), and its report beside it."""
     from hrl.atomic import write_text_atomic
     from hrl.reproduce.report import _trim_eval, write_report
 
-    path = ROOT / "results" / "reproduce" / "results.json"
+    old = ROOT / "results" / "reproduce" / "before_place_goal"
+    path = old / "results.json"
     res = json.loads(path.read_text())
     for table in ("table2_fixed", "learned_nominal", "learned_drop03"):
-        f = ROOT / "results" / "reproduce" / "trial0" / f"{table}.json"
+        f = old / "trial0" / f"{table}.json"
         if done(f):
             keep = _trim_eval(json.loads(f.read_text()))
             # the file's option paths are the shipped copies of trial 0's policies; keep the trial's own names
             keep["options"] = res["trials"]["0"][table].get("options", keep.get("options"))
             res["trials"]["0"][table] = keep
     write_text_atomic(path, json.dumps(res, indent=1) + "\n")
-    write_report(path, ROOT / "docs" / "RESULTS.md")
+    write_report(path, old / "RESULTS.md")
 
 
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--before", default="7761596", help="the commit before the strict criterion (default 7761596)")
-    p.add_argument("--no-refresh", action="store_true", help="do not touch results.json and docs/RESULTS.md")
+    p.add_argument("--no-refresh", action="store_true", help="do not touch results.json and the report beside it")
     a = p.parse_args()
     rows = compare(a.before)
     out = ROOT / "results" / "placed" / "comparison.json"

@@ -26,7 +26,7 @@ sys.path.insert(0, str(ROOT))
 
 from hrl.seeds import per_object_seed, sort_seed, table_seed  # noqa: E402
 
-#: Trial 0's options are the shipped ones (`results/reproduce/results.json` matches them by sha256).
+#: Trial 0's options are the shipped ones (`results/reproduce/before_place_goal/results.json` matches them by sha256).
 TRIAL0 = ["--reach-checkpoint", "hrl/assets/reach.pt", "--place-checkpoint", "hrl/assets/place.pt"]
 TRIAL0_LEARNED = TRIAL0 + ["--reach-recovery-checkpoint", "hrl/assets/reach_recovery.pt",
                            "--manager-checkpoint", "hrl/assets/manager.pt"]
@@ -42,13 +42,13 @@ JOBS: dict[str, tuple[list[str], str, float]] = {
                          "--perturb", "drop:0.3"], "results/managers/drop03.json", 18),
     "trial0_table2_fixed": (["--manager", "fixed", "--episodes", "1000", "--seed", str(table_seed(0, "table2_fixed")),
                              *TRIAL0, "--reach-recovery-checkpoint", "none"],
-                            "results/reproduce/trial0/table2_fixed.json", 12),
+                            "results/reproduce/before_place_goal/trial0/table2_fixed.json", 12),
     "trial0_learned_nominal": (["--manager", "learned", "--episodes", "300",
                                 "--seed", str(table_seed(0, "learned_nominal")), *TRIAL0_LEARNED],
-                               "results/reproduce/trial0/learned_nominal.json", 5),
+                               "results/reproduce/before_place_goal/trial0/learned_nominal.json", 5),
     "trial0_learned_drop03": (["--manager", "learned", "--episodes", "300", "--seed", str(table_seed(0, "learned_drop03")),
                                *TRIAL0_LEARNED, "--perturb", "drop:0.3"],
-                              "results/reproduce/trial0/learned_drop03.json", 6),
+                              "results/reproduce/before_place_goal/trial0/learned_drop03.json", 6),
     **{f"learned_{o}": (["--manager", "learned", "--object", o, "--episodes", "300", "--seed", str(per_object_seed(o))],
                         f"results/placed/learned_{o}.json", 5) for o in ("milk", "bread", "cereal", "can")},
     "sort_fixed": (["--task", "sort", "--manager", "fixed", "--episodes", "500", "--seed", str(sort_seed("sort"))],
