@@ -57,12 +57,20 @@ def summarize(manager: str, seed: int, results: Sequence[EpisodeResult], wall_s:
         "rates": rates(results),
         "per_object": {o: dict(rates([r for r in results if r.object == o]), episodes=sum(r.object == o for r in results)) for o in objects},
         "end_states": end_states(results),
+        "placed_without_eq21": placed_without_eq21(results),
         "mean_steps": float(np.mean([r.steps for r in results])) if results else 0.0,
         "mean_switches": float(np.mean([r.switches for r in results])) if results else 0.0,
         "wall_s": wall_s,
         "failures": failures(results),
         **({"objects": per_object_placed(results)} if results and results[0].objects_placed else {}),
     }
+
+
+def placed_without_eq21(results: Sequence[EpisodeResult]) -> float:
+    """Fraction of episodes that placed the object (the strict criterion) with the hand never meeting Eq. 21: the
+    object left the hand before place ended. 0 where no episode ran place."""
+    n = max(len(results), 1)
+    return sum(bool(r.object_placed) and not r.flags.get("place_eq21", True) for r in results) / n
 
 
 def per_object_placed(results: Sequence[EpisodeResult]) -> dict[str, dict[str, Any]]:

@@ -15,7 +15,8 @@ from hrl.atomic import write_atomic, write_text_atomic
 #: The paper's figures (Tables 1 and 2): reach 100% in every trial; pick-and-place per trial and mean.
 PAPER = {"table1": [1.0, 1.0, 1.0, 1.0], "table2": [0.942, 0.927, 0.935, 0.926]}
 #: Issue targets, shown beside the measured figures.
-TARGETS = {"reach_min": 0.985, "reach_mean": 0.99, "fixed_min": 0.95, "learned_nominal_min": 0.98}
+TARGETS = {"reach_min": 0.99, "fixed_eq21_min": 0.95, "fixed_eq21_mean": 0.96, "fixed_placed_min": 0.96,
+           "object_gap": 0.03, "learned_nominal_min": 0.995, "learned_drop_min": 0.88, "trial_minutes": 60.0}
 OBJECTS = ("milk", "bread", "cereal", "can")
 #: Moving-average window of Figures 7 and 8 (episodes), as the paper draws them.
 WINDOW = 10
@@ -48,7 +49,7 @@ def _trim_eval(d: Optional[dict[str, Any]]) -> Optional[dict[str, Any]]:
     if d is None:
         return None
     keep = {k: d[k] for k in ("episodes", "seed", "success_rate", "mean_steps", "rates", "per_object", "end_states",
-                              "wall_s", "perturb", "options", "checkpoint") if k in d}
+                              "wall_s", "perturb", "options", "checkpoint", "placed_without_eq21") if k in d}
     keep["failures"] = len(d.get("failures", []))
     return keep
 
@@ -212,6 +213,32 @@ def _rs_cell(t: Optional[dict[str, Any]]) -> str:
     return _pct(_rs(t)) + ("" if t is None or _strict_measured(t) else " †")
 
 
+def _without_eq21(t: Optional[dict[str, Any]]) -> Optional[float]:
+    return None if t is None or "placed_without_eq21" not in t else float(t["placed_without_eq21"])
+
+
+def _object_gap(trials: dict[str, Any], ks: list[str]) -> Optional[float]:
+    """Largest shortfall (0..1) of the cereal's or milk's mean strict placed rate below the bread's or can's (the
+    fixed manager's Table 2), over the trials measured with the strict criterion; None without any."""
+    rate = {o: [_obj_rate(trials[k]["table2_fixed"], o, "object_placed") for k in ks
+                if _strict_measured(trials[k]["table2_fixed"])] for o in OBJECTS}
+    if not all(rate[o] and None not in rate[o] for o in OBJECTS):
+        return None
+    mean = {o: float(np.mean(v)) for o, v in rate.items()}
+    return max(0.0, max(mean[b] for b in ("bread", "can")) - min(mean[t] for t in ("cereal", "milk")))
+
+
+#: A trial's own stages (the shared ones run once for all trials and are not counted).
+_TRIAL_STAGE_NAMES = ("reach", "table1_reach", "place", "table2_fixed", "learned_nominal", "learned_drop03")
+
+
+def _trial_minutes(stages: dict[str, Any]) -> Optional[float]:
+    """Wall-clock minutes of a trial's own stages, once all of them ran; None before."""
+    if not all(n in stages for n in _TRIAL_STAGE_NAMES):
+        return None
+    return sum(float(stages[n]["wall_s"]) for n in _TRIAL_STAGE_NAMES) / 60
+
+
 def _met(value: Optional[float], target: float) -> str:
     if value is None:
         return "not measured yet"
@@ -258,17 +285,22 @@ def render(res: dict[str, Any], fig_dir: Optional[Path] = None, fig_rel: str = "
               "and their policies were not kept, so they show robosuite's check only (marked †). robosuite's check "
               "also ended those episodes then, some with the box still in the hand during place, so their Eq. 21 "
               "is lower than the same policies would give now.", ""]
-    L += ["| trial | episodes | reach | grasp | Eq. 21 | placed (strict) | robosuite's check | dropped | paper (Eq. 21) |",
-          "|---|---|---|---|---|---|---|---|---|"]
+    L += ["*Placed without Eq. 21*: the object ended placed although the hand never met Eq. 21 (it left the hand "
+          "before place ended).", "",
+          "| trial | episodes | reach | grasp | Eq. 21 | placed (strict) | robosuite's check | placed without Eq. 21 "
+          "| dropped | paper (Eq. 21) |",
+          "|---|---|---|---|---|---|---|---|---|---|"]
     cols = ("reach_eq20", "grasp", "place_eq21")
     for k in ks:
         t = trials[k]["table2_fixed"]
         paper = PAPER["table2"][int(k)] if int(k) < len(PAPER["table2"]) else None
         L.append(f"| {k} | {t['episodes'] if t else '—'} | " + " | ".join(_pct(_rate(t, c)) for c in cols)
-                 + f" | {_pct(_strict(t))} | {_rs_cell(t)} | {_pct(_rate(t, 'dropped'))} | {_pct(paper)} |")
+                 + f" | {_pct(_strict(t))} | {_rs_cell(t)} | {_pct(_without_eq21(t))} | {_pct(_rate(t, 'dropped'))} "
+                 f"| {_pct(paper)} |")
     L += ["| mean ± sd | | " + " | ".join(_mean_std([_rate(trials[k]["table2_fixed"], c) for k in ks]) for c in cols)
           + f" | {_mean_std([_strict(trials[k]['table2_fixed']) for k in ks])}"
           + f" | {_mean_std([_rs(trials[k]['table2_fixed']) for k in ks])}"
+          + f" | {_mean_std([_without_eq21(trials[k]['table2_fixed']) for k in ks])}"
           + f" | {_mean_std([_rate(trials[k]['table2_fixed'], 'dropped') for k in ks])} | {_mean_std(PAPER['table2'])} |",
           ""]
     L += ["Per object (Eq. 21 / placed, strict), mean over the trials measured with it:", "",
@@ -302,15 +334,34 @@ def render(res: dict[str, Any], fig_dir: Optional[Path] = None, fig_rel: str = "
         got = [x for x in xs if x is not None]
         return (min(got) if got else None), ("" if len(got) == len(ks) else f" ({len(got)} of {len(ks)} trials)")
 
-    (fb, fb_n), (lw, lw_n) = worst_of_measured(fixed_bin), worst_of_measured(learned)
-    r1_known = [x for x in r1 if x is not None]
+    drop = [_strict(trials[k]["learned_drop03"]) for k in ks]
+    (fb, fb_n), (lw, lw_n), (dw, dw_n) = worst_of_measured(fixed_bin), worst_of_measured(learned), worst_of_measured(drop)
+    (ew, ew_n) = worst_of_measured(fixed_eq21)
+    (rw, rw_n) = worst_of_measured(r1)
+    eq21_known = [x for x in fixed_eq21 if x is not None]
+    eq21_mean = float(np.mean(eq21_known)) if eq21_known and len(eq21_known) == len(ks) else None
+    gap = _object_gap(trials, ks)
+    minutes = [_trial_minutes(trials[k]["stages"]) for k in ks]
+    known_min = [m for m in minutes if m is not None]
+    longest, mw_n = (max(known_min) if known_min else None), ("" if len(known_min) == len(ks) else
+                                                             f" ({len(known_min)} of {len(ks)} trials)")
+    time_met = ("not measured yet" if longest is None else "met" if longest <= TARGETS["trial_minutes"]
+                else f"missed by {longest - TARGETS['trial_minutes']:.0f} min")
     L += ["## Targets", "", "| target | measured | |", "|---|---|---|",
-          f"| reach Eq. 20 >= 98.5% in every trial | worst {_pct(worst(r1))} | {_met(worst(r1), TARGETS['reach_min'])} |",
-          f"| reach Eq. 20 mean >= 99.0% | {_mean_std(r1)} | "
-          f"{_met(float(np.mean(r1_known)) if r1_known and len(r1_known) == len(ks) else None, TARGETS['reach_mean'])} |",
-          f"| fixed manager Eq. 21 >= 95% in every trial | worst {_pct(worst(fixed_eq21))} | {_met(worst(fixed_eq21), TARGETS['fixed_min'])} |",
-          f"| fixed manager placed (strict) >= 95% in every trial | worst {_pct(fb)}{fb_n} | {_met(fb, TARGETS['fixed_min'])} |",
-          f"| learned manager placed (strict) >= 98% nominal | worst {_pct(lw)}{lw_n} | {_met(lw, TARGETS['learned_nominal_min'])} |",
+          f"| reach Eq. 20 >= 99.0% in every trial | worst {_pct(rw)}{rw_n} | {_met(rw, TARGETS['reach_min'])} |",
+          f"| fixed manager Eq. 21 >= 95% in every trial | worst {_pct(ew)}{ew_n} | {_met(ew, TARGETS['fixed_eq21_min'])} |",
+          f"| fixed manager Eq. 21 mean >= 96% | {_mean_std(fixed_eq21)} | {_met(eq21_mean, TARGETS['fixed_eq21_mean'])} |",
+          f"| fixed manager placed (strict) >= 96% in every trial | worst {_pct(fb)}{fb_n} | "
+          f"{_met(fb, TARGETS['fixed_placed_min'])} |",
+          f"| fixed manager placed: cereal and milk within 3 points of bread and can | "
+          f"{'largest gap ' + format(100 * gap, '.1f') + ' points' if gap is not None else '—'} | "
+          f"{_met(None if gap is None else -gap, -TARGETS['object_gap'])} |",
+          f"| learned manager placed (strict) >= 99.5% nominal in every trial | worst {_pct(lw)}{lw_n} | "
+          f"{_met(lw, TARGETS['learned_nominal_min'])} |",
+          f"| learned manager placed (strict) >= 88% under drop:0.3 | worst {_pct(dw)}{dw_n} | "
+          f"{_met(dw, TARGETS['learned_drop_min'])} |",
+          f"| one trial's own stages in at most 60 min | longest "
+          f"{'—' if longest is None else format(longest, '.0f') + ' min'}{mw_n} | {time_met} |",
           ""]
     # recipes
     L += ["## What each recipe adds to the paper's plain SAC", ""]
