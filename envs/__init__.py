@@ -14,7 +14,7 @@ from envs.objects import GRASP, OBJECTS
 from envs.pick_place_env import PickPlaceEnv
 from envs.tasks import TASKS, Task, get_task, register_task
 from envs.scene import CONTROL_FREQ, HORIZON, TORQUE_SCALE
-from hrl.errors import UserError
+from envs.errors import UserError
 
 __all__ = [
     "ACT_DIM", "CONTROL_FREQ", "GRASP", "HORIZON", "OBJECTS", "OBS_DIM", "OBS_LAYOUT",

@@ -19,7 +19,7 @@ from envs.fast import FastStepper, fast_reset
 from envs.scene import TORQUE_SCALE, make_pick_place, reseed
 from envs.scripted import ArmRefs, hand_yaw, yaw_error
 from envs.tasks import PICK_PLACE_HORIZON, TASKS, Task, get_task  # noqa: F401  (re-exported)
-from hrl.errors import UserError
+from envs.errors import UserError
 
 #: The object counts as out of the hand once its grasp point is this far from the grip site (m).
 DROP_DISTANCE: float = 0.05
@@ -239,13 +239,6 @@ class PickPlaceEnv(gym.Env):
         """(7,) object `name`'s body position (m) and orientation quaternion (x, y, z, w)."""
         b = self.robosuite.obj_body_id[self.robosuite.objects[objs.OBJECTS.index(name)].name]
         return np.concatenate([self.data.xpos[b], _xyzw(self.data.xquat[b])])
-
-    def manager_observation(self, last_choice: Optional[int], last_reason: Any, num_choices: int) -> np.ndarray:
-        """A multi-object task's manager input (`hrl.managers.multi_obs`): the hand, every object's pose, whether
-        it is placed and held, the selected object, the last choice and why it ended."""
-        from hrl.managers.multi_obs import multi_object_observation
-
-        return multi_object_observation(self, last_choice, last_reason, num_choices)
 
     # ------------------------------------------------------------------ state
     def p_pick(self) -> np.ndarray:

@@ -8,7 +8,7 @@ only these members; a fake env for unit tests needs only the ones its options an
 
 from __future__ import annotations
 
-from typing import Any, Mapping, Optional, Protocol, runtime_checkable
+from typing import Any, Mapping, Protocol, runtime_checkable
 
 import mujoco
 import numpy as np
@@ -87,5 +87,3 @@ class OptionEnv(Protocol):
     def advance(self, action: np.ndarray) -> None:
         """One control step with no episode bookkeeping (scripted set-ups outside an episode)."""
 
-    def manager_observation(self, last_choice: Optional[int], last_reason: Any, num_choices: int) -> np.ndarray:
-        """A multi-object task's manager input (`hrl.managers.multi_obs`)."""

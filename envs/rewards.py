@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from hrl.errors import UserError
+from envs.errors import UserError
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,7 @@ import numpy as np
 from envs.rewards import PLACE_WEIGHTS, REACH_WEIGHTS
 from envs.scene import HORIZON
 from envs.scripted import GRASP_ACTION
-from hrl.errors import UserError
+from envs.errors import UserError
 
 if TYPE_CHECKING:
     from envs.pick_place_env import PickPlaceEnv

@@ -23,7 +23,7 @@ import numpy as np
 
 from envs.layout import ACT_DIM, OBS_DIM
 from envs.objects import OBJECTS
-from hrl.errors import UserError
+from envs.errors import UserError
 
 #: The info entries that `info="lean"` returns, each as an (N,) array; object is the object's name.
 LEAN_INFO: tuple[str, ...] = (

@@ -16,7 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Callable, Mapping, Optional, Sequence
 
-from hrl.errors import UserError
+from envs.errors import UserError
 from options.base import Option, Reason
 from options.runner import OptionResult
 

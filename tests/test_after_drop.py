@@ -216,7 +216,7 @@ def test_recovery_reach_is_the_shipped_default_unless_a_reach_is_given(tmp_path)
 def test_train_manager_copies_run_the_recovery_reach_away_from_home(tmp_path):
     """A manager is trained over the reach option `hrl run` runs: ByStartPose when a recovery reach is set."""
     from hrl.defaults import SHIPPED
-    from hrl.managers.learned import TrainManagerConfig, real_copy_factory
+    from hrl.train.manager_ppo import TrainManagerConfig, real_copy_factory
     from options import ByStartPose
 
     if not (SHIPPED["reach"].is_file() and SHIPPED["reach_recovery"].is_file()):

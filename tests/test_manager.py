@@ -15,8 +15,8 @@ from tensordict import TensorDict
 from envs.layout import P_EE, P_PICK
 from hrl.episode import run_episode
 from hrl.managers.categorical import MASK_KEY, MASKED_LOGIT, CategoricalDistribution, MaskedMLPModel, apply_mask
-from hrl.managers.learned import LearnedManager, ManagerRunner, TrainManagerConfig, latest_checkpoint, \
-    manager_metadata, rsl_rl_config, train_manager
+from hrl.managers.learned import LearnedManager, latest_checkpoint
+from hrl.train.manager_ppo import ManagerRunner, TrainManagerConfig, manager_metadata, rsl_rl_config, train_manager
 from hrl.managers.option_env import POLICY_KEY, ManagerEnv, ManagerEnvConfig, OptionVecEnv, manager_obs_dim
 from hrl.perturb import FORMS, Perturbation, apply_perturbations, parse_perturb, parse_perturbs
 from options.base import Option, Reason

@@ -235,7 +235,7 @@ def test_a_finished_manager_run_is_never_overwritten(tmp_path):
     run.mkdir()
     (run / "model_3.pt").write_bytes(SHIPPED["manager"].read_bytes())
     before = _tree_digest(run)
-    from hrl.managers.learned import TrainManagerConfig, train_manager
+    from hrl.train.manager_ppo import TrainManagerConfig, train_manager
 
     with pytest.raises(RunFolderError, match="--resume.*--run-dir"):
         train_manager(TrainManagerConfig(iterations=1, num_envs=1, num_steps_per_env=4, run_dir=str(run)))

@@ -237,7 +237,8 @@ def test_ppo_over_option_object_pairs_learns_an_order_no_fixed_order_can(fake_pi
     """The covering object must go first, and which one covers changes per episode: any fixed order places both
     about half the time; PPO (rsl-rl) over the masked (option, object) choices learns to read the layout."""
     from hrl.managers.fixed import FixedOrderManager
-    from hrl.managers.learned import LearnedManager, TrainManagerConfig, train_manager
+    from hrl.managers.learned import LearnedManager
+    from hrl.train.manager_ppo import TrainManagerConfig, train_manager
 
     fixed_ab = _success(FixedOrderManager(("a", "b"), ("fake_pick",), passes=1))
     fixed_ba = _success(FixedOrderManager(("b", "a"), ("fake_pick",), passes=1))

@@ -57,7 +57,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     from hrl.cli import UserError
-    from hrl.managers.learned import TrainManagerConfig, train_manager
+    from hrl.train.manager_ppo import TrainManagerConfig, train_manager
     from hrl.managers.option_env import ManagerEnvConfig
     from hrl.perturb import parse_perturbs
 

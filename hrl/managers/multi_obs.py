@@ -8,8 +8,7 @@ Layout (float32), for M objects (the task's, in its order) and K choices:
     last choice one-hot (K + 1, the last slot "none" at the episode start) | why it ended (4: success,
     timeout, failed, none)
 
-5 + 7M + K + 1 + 4 values: 48 for `sort` (M = 4, K = 10 choices: reach and place per object, grasp,
-release).
+5 + 7M + K + 1 + 4 values: 42 for `sort` (M = 4 objects, K = 4 choices: `pick_place` per object).
 """
 
 from __future__ import annotations
@@ -39,3 +38,12 @@ def multi_object_observation(env: Any, last_choice: Optional[int], last_reason: 
     sel = np.zeros(len(objects))
     sel[objects.index(env.object_name)] = 1.0
     return np.concatenate([*parts, sel, last_choice_one_hots(last_choice, last_reason, num_choices)]).astype(np.float32)
+
+
+def manager_input(env: Any, last_choice: Optional[int], last_reason: Optional[Reason], num_choices: int) -> np.ndarray:
+    """The multi-object manager's input for `env` (unwrapped): `multi_object_observation`, or the env's own
+    `manager_observation(last_choice, last_reason, num_choices)` where it has one (a test double of the env)."""
+    own = getattr(env, "manager_observation", None)
+    if own is not None:
+        return own(last_choice, last_reason, num_choices)
+    return multi_object_observation(env, last_choice, last_reason, num_choices)

@@ -30,6 +30,8 @@ import torch
 from tensordict import TensorDict
 
 from hrl.managers.categorical import MASK_KEY
+from hrl.managers.choices import available, choices, is_multi_object, select_choice
+from hrl.managers.multi_obs import manager_input
 from options.base import Option, Reason
 from options.runner import OptionResult, run_option
 from rsl_rl.env import VecEnv
@@ -115,14 +117,13 @@ class Decision:
 class ManagerEnv:
     """One inner env and its options, stepped one decision (one whole option) at a time.
 
-    The manager's actions are the env's choices (`hrl.episode.choices`): the option names, and in a
+    The manager's actions are the env's choices (`hrl.managers.choices.choices`): the option names, and in a
     multi-object task "option:object" for the object-parameterized options. In a multi-object task the
     observation is `hrl.managers.multi_obs.multi_object_observation`, the success reward is paid per
     object placed (success_reward / M, taken back if it leaves its bin) plus success_reward when all are.
     """
 
     def __init__(self, env: Any, options: Sequence[Option], cfg: ManagerEnvConfig = ManagerEnvConfig()) -> None:
-        from hrl.episode import choices, is_multi_object
 
         self.env, self.options, self.cfg = env, list(options), cfg
         self._by_name = {o.name: o for o in self.options}
@@ -152,20 +153,18 @@ class ManagerEnv:
         return self.observation()
 
     def observation(self) -> np.ndarray:
-        if self.multi:  # the env's own (`PickPlaceEnv.manager_observation`: every object's pose and state)
-            return self.env.unwrapped.manager_observation(self.last_option, self.last_reason, self.num_options)
+        if self.multi:  # every object's pose and state (`hrl.managers.multi_obs`)
+            return manager_input(self.env.unwrapped, self.last_option, self.last_reason, self.num_options)
         return manager_observation(self.obs, self.info, self.last_option, self.last_reason, self.num_options)
 
     def can_start(self) -> np.ndarray:
         """(K,) bool: each choice's initiation set at the current state."""
-        from hrl.episode import available
 
         can = available(self.env, self._by_name, self.choices, self.obs, self.info)
         return np.array([can[c] for c in self.choices], dtype=bool)
 
     def step(self, k: int) -> Decision:
         """Run choice `k` to its end (an option that cannot start fails at once: 0 steps)."""
-        from hrl.episode import select_choice
 
         if not 0 <= k < self.num_options:
             raise ValueError(f"option index must be in [0, {self.num_options}), got {k}")

@@ -88,7 +88,7 @@ def _stages(d: Path) -> dict[str, Any]:
 
 def _weights(path: Path) -> Optional[list]:
     """The tensors that decide how a checkpoint acts (an option's actor and normalizer, a manager's actor)."""
-    from hrl.train.checkpoint import safe_torch_load
+    from hrl.torch_io import safe_torch_load
 
     try:
         st = safe_torch_load(path)

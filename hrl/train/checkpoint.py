@@ -8,7 +8,6 @@ entry by entry; any problem is a `CheckpointError` that names the file and what 
 from __future__ import annotations
 
 import hashlib
-import pickle
 import re
 from pathlib import Path
 from typing import Any, Callable, Optional
@@ -19,6 +18,7 @@ import torch
 from envs.layout import ACT_DIM, OBS_DIM, OBS_LAYOUT
 from hrl.atomic import write_atomic
 from hrl.errors import CheckpointError
+from hrl.torch_io import describe_error, safe_torch_load  # noqa: F401  (re-exported)
 
 _CKPT = re.compile(r"ckpt_(\d+)\.pt$")
 
@@ -55,39 +55,6 @@ def prune(run_dir: str | Path, keep: int) -> None:
 def file_hash(path: str | Path) -> str:
     """sha256 of a file (first 16 hex digits), for logs that name which checkpoint ran."""
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
-
-
-def describe_error(exc: BaseException, limit: int = 200) -> str:
-    """The exception's message on one line (its lines joined), at most `limit` characters."""
-    if isinstance(exc, KeyError):
-        return f"missing entry {exc.args[0]!r}" if exc.args else "missing entry"
-    line = " ".join(part.strip() for part in str(exc).splitlines() if part.strip()) or type(exc).__name__
-    return line if len(line) <= limit else line[: limit - 3] + "..."
-
-
-def safe_torch_load(path: str | Path, what: str = "checkpoint") -> Any:
-    """`torch.load(path, weights_only=True)` on the CPU, every failure a one-line CheckpointError.
-
-    A file that holds other Python objects than tensors and plain data (a pickled class, a function call)
-    is refused without running anything of it.
-    """
-    path = Path(path)
-    if not path.is_file():
-        raise CheckpointError(f"{what} {path} does not exist")
-    try:
-        return torch.load(path, map_location="cpu", weights_only=True)
-    except pickle.UnpicklingError as exc:
-        found = re.search(r"GLOBAL ([\w.]+)", str(exc))
-        if found is None:  # not a pickle of anything (random bytes): unreadable, not unsafe
-            raise CheckpointError(f"{path} is not a readable {what} (not a torch checkpoint file)") from None
-        raise CheckpointError(
-            f"{path}: refused to load: it holds Python objects ({found.group(1)}) besides tensors and plain data, "
-            "which hrl never writes; nothing in it was run. Use a checkpoint written by hrl"
-        ) from None
-    except Exception as exc:  # truncated zip, random bytes, another format
-        raise CheckpointError(
-            f"{path} is not a readable {what} (truncated or not a torch file: {type(exc).__name__}: {describe_error(exc)})"
-        ) from None
 
 
 def _require(cond: bool, path: Path, what: str) -> None:
