@@ -42,29 +42,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    from hrl import api
     from hrl.cli import UserError
-    from hrl.train.config import OPTIONS
-    from hrl.train.evaluate import evaluate_checkpoint
 
-    if args.option not in OPTIONS:
-        raise UserError(f"unknown option {args.option!r}; choose one of {', '.join(OPTIONS)}")
     if args.checkpoint is None:
         raise UserError("--checkpoint is required (a ckpt_*.pt from `hrl train-option`, or 'scripted')")
-    if args.episodes < 1:
-        raise UserError("--episodes must be at least 1")
-    if args.num_envs < 1:
-        raise UserError("--num-envs must be at least 1")
     ck = None if args.checkpoint == "scripted" else args.checkpoint
-    if args.num_envs > 1 and (ck is None or args.log_mcap):
-        raise UserError("--num-envs > 1 needs a checkpoint and no --log-mcap: the scripted controller and MCAP "
-                        "logging need the env in this process; use --num-envs 1")
-    if (args.after_drop or args.place_checkpoint) and args.option != "reach":
-        raise UserError("--after-drop and --place-checkpoint are for the reach option (where a re-reach starts)")
-    if not 0.0 <= args.after_drop <= 1.0:
-        raise UserError(f"--after-drop must be a probability in [0, 1], got {args.after_drop}")
-    res = evaluate_checkpoint(args.option, ck, args.episodes, args.seed, args.reach_checkpoint, args.object,
-                              log_mcap=args.log_mcap, num_envs=args.num_envs, after_drop=args.after_drop,
-                              place_checkpoint=args.place_checkpoint)
+    res = api.evaluate_option(args.option, ck, args.episodes, args.seed, reach_checkpoint=args.reach_checkpoint,
+                              object=args.object, log_mcap=args.log_mcap, num_envs=args.num_envs,
+                              after_drop=args.after_drop, place_checkpoint=args.place_checkpoint)
     for k, v in res.items():
         if k == "per_object":
             continue

@@ -56,47 +56,21 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from hrl.cli import UserError
-    from hrl.train.manager_ppo import TrainManagerConfig, train_manager
-    from hrl.managers.option_env import ManagerEnvConfig
-    from hrl.perturb import parse_perturbs
-
-    if args.iterations < 1 or args.num_envs < 1 or args.steps_per_env < 1:
-        raise UserError("--iterations, --num-envs and --steps-per-env must each be at least 1")
-    from envs.tasks import get_task
-
-    task = get_task(args.task)
-    if task.multi_object and (args.object is not None or args.perturb):
-        raise UserError(f"--object and --perturb are for single-object tasks; {task.name} has {', '.join(task.objects)}")
-    if args.max_decisions is None:  # a multi-object task's manager chooses whole pick_place options: 3 per object
-        args.max_decisions = 3 * len(task.objects) if task.multi_object else 10
-    if args.step_cost is None:
-        args.step_cost = 0.0002 if task.multi_object else 0.001
-    if args.max_decisions < 1:
-        raise UserError("--max-decisions must be at least 1")
-    if args.step_cost < 0:
-        raise UserError("--step-cost is a cost: give a value >= 0")
-    perturb = tuple(str(p) for p in parse_perturbs(args.perturb))  # a bad value is a ValueError with the valid forms
-    reach_ck = _option_checkpoint("reach", args.reach_checkpoint, args.scripted)
-    place_ck = _option_checkpoint("place", args.place_checkpoint, args.scripted)
+    from hrl import api
     from hrl.defaults import resolve_recovery
 
+    reach_ck = _option_checkpoint("reach", args.reach_checkpoint, args.scripted)
+    place_ck = _option_checkpoint("place", args.place_checkpoint, args.scripted)
     # a reach that fell back to the scripted reacher (none shipped) counts as scripted here
     recovery_ck = resolve_recovery(args.reach_recovery_checkpoint, args.reach_checkpoint, reach_ck is None)
     print(f"options: reach={reach_ck or 'scripted'}"
           + (f" (away from home: {recovery_ck})" if recovery_ck is not None else "")
           + f", place={place_ck or 'scripted'}")
-
-    cfg = TrainManagerConfig(
-        iterations=args.iterations, num_envs=args.num_envs, num_steps_per_env=args.steps_per_env, seed=args.seed,
-        run_dir=args.run_dir, resume=args.resume, task=task.name, object=args.object, perturb=perturb,
-        reach_checkpoint=None if reach_ck is None else str(reach_ck),
-        place_checkpoint=None if place_ck is None else str(place_ck),
-        reach_recovery_checkpoint=None if recovery_ck is None else str(recovery_ck),
-        env=ManagerEnvConfig(max_decisions=args.max_decisions, mask_invalid=args.mask_invalid, step_cost=args.step_cost),
-        num_mini_batches=min(4, args.num_envs * args.steps_per_env),
-    )
-    res = train_manager(cfg)
+    res = api.train_manager(args.task, run_dir=args.run_dir, iterations=args.iterations, num_envs=args.num_envs,
+                            steps_per_env=args.steps_per_env, seed=args.seed, resume=args.resume, object=args.object,
+                            perturb=args.perturb or (), reach_checkpoint=reach_ck, place_checkpoint=place_ck,
+                            reach_recovery_checkpoint=recovery_ck, max_decisions=args.max_decisions,
+                            step_cost=args.step_cost, mask_invalid=args.mask_invalid)
     placed = "n/a (no episode finished)" if math.isnan(res.placed_rate) else f"{res.placed_rate:.0%}"
     print(f"trained {res.iterations} iterations in {res.run_dir} ({res.wall_s:.0f} s this call, {res.episodes} episodes)")
     print(f"training episodes placed (last 100, stochastic policy): {placed}")
@@ -107,7 +81,7 @@ def main(args: argparse.Namespace) -> int:
          f"--place-checkpoint {place_ck}" if place_ck else "",
          "--scripted" if reach_ck is None and place_ck is None else ""]
     ).strip()
-    task_flag = f" --task {task.name}" if task.name != "pick_place" else ""
+    task_flag = f" --task {args.task}" if args.task != "pick_place" else ""
     print(f"evaluate:   hrl run{task_flag} --manager learned --manager-checkpoint {res.checkpoint} {same}".rstrip())
     return 0
 

@@ -61,3 +61,28 @@ class Manager(abc.ABC):
         history: Sequence[OptionResult],
     ) -> Optional[Choice]:
         """The next choice (a key of `can_start`), or None to stop."""
+
+
+#: Decisions per episode before the runner stops it, per manager: the fixed manager's four options with room to spare,
+#: and the retry manager at the learned manager's training limit (a like-for-like row). A fixed order over a
+#: multi-object task gets PER_OBJECT_DECISIONS per object.
+DECISION_LIMITS: dict[str, int] = {"fixed": 16, "retry": 10}
+PER_OBJECT_DECISIONS: int = 12
+#: The learned manager's limit in training (its checkpoint keeps it): 10 option choices for one object; in a
+#: multi-object task, whose choices are whole pick_place options, 3 per object.
+TRAIN_DECISIONS: int = 10
+TRAIN_DECISIONS_PER_OBJECT: int = 3
+
+
+def decision_limit(manager: str, task: Any) -> int:
+    """How many decisions `manager` ("fixed" or "retry") may make in an episode of `task` (an `envs.tasks.Task`)."""
+    if getattr(task, "multi_object", False):
+        return PER_OBJECT_DECISIONS * len(task.objects)
+    return DECISION_LIMITS[manager]
+
+
+def training_decision_limit(task: Any) -> int:
+    """The learned manager's decisions per training episode of `task` (`hrl train-manager`'s default)."""
+    if getattr(task, "multi_object", False):
+        return TRAIN_DECISIONS_PER_OBJECT * len(task.objects)
+    return TRAIN_DECISIONS

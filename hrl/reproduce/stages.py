@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any, Callable, Optional
 
 from hrl.atomic import write_text_atomic
+from hrl.errors import UserError
 from hrl.seeds import table_seed
 
 #: Stage names in run order; "shared" stages run once, over trial 0's options.
@@ -106,26 +107,19 @@ def train_stage(option: str, recipe: str, seed: int, run_dir: Path, budget: Budg
                 **train_keys: Any) -> int:
     """Train `option` with the packaged `recipe` (plus the budget's overrides and `train_keys`) into `run_dir`,
     resuming from its newest checkpoint; 0 on success (policy.pt written)."""
-    from hrl import recipes
-    from hrl.sac import SACConfig
-    from hrl.train.config import TrainConfig
-    from hrl.train.sac_trainer import train
+    from hrl import api
 
-    r = recipes.load(option, recipe)
     over = budget.overrides.get(stage, {})
-    # the stage's own keys (which reach, which checkpoint), then the budget's overrides (a smoke test's sizes)
-    t = {**r.train, "option": option, "seed": seed, "recipe": recipe, **train_keys, **over.get("train", {})}
-    s = dict(r.sac, **over.get("sac", {}))
-    s.setdefault("seed", seed)
-    tc, sc = TrainConfig.from_dict(t, source=f"recipe {option}/{recipe}"), SACConfig.from_dict(s)
+    # the stage's own keys (which reach, which checkpoint), then the budget's overrides (a smoke test's sizes);
     # always resume: from the newest checkpoint, or a fresh start over a run killed before its first one
-    return train(tc, sc, run_dir, resume=True)
+    return api.train_option(option, run_dir, recipe=recipe, seed=seed, resume=True,
+                            train={**train_keys, **over.get("train", {})}, sac=over.get("sac", {}))
 
 
-def _cli(argv: list[str]) -> int:
-    from hrl.cli import main as hrl_main
-
-    return hrl_main(argv)
+def _table(path: Path, make: Callable[[], dict[str, Any]]) -> int:
+    """Write the table `make()` returns to `path` (JSON, atomically); 0."""
+    write_text_atomic(path, json.dumps(make(), indent=2) + "\n")
+    return 0
 
 
 @dataclass
@@ -141,22 +135,24 @@ class Plan:
 
     # ------------------------------------------------------------------ one trial
     def trial_stages(self, t: Trial) -> list[tuple[str, Path, Callable[[], int]]]:
+        from hrl import api
+
         b = self.budget
         return [
             ("reach", t.reach_policy,
              lambda: train_stage("reach", "default", t.k, t.reach_run, b, "reach")),
             ("table1_reach", t.table("table1_reach"),
-             lambda: _cli(["eval-option", "reach", "--checkpoint", str(t.reach_policy), "--episodes",
-                           str(b.episodes_reach), "--seed", str(table_seed(t.k, "table1_reach")),
-                           "--num-envs", str(b.eval_envs), "--json", str(t.table("table1_reach"))])),
+             lambda: _table(t.table("table1_reach"), lambda: api.evaluate_option(
+                 "reach", str(t.reach_policy), b.episodes_reach, table_seed(t.k, "table1_reach"),
+                 num_envs=b.eval_envs))),
             ("place", t.place_policy,
              lambda: train_stage("place", "default", t.k, t.place_run, b, "place",
                                  reach_checkpoint=str(t.reach_policy))),
             ("table2_fixed", t.table("table2_fixed"),
-             lambda: _cli(["run", "--manager", "fixed", "--episodes", str(b.episodes_fixed),
-                           "--seed", str(table_seed(t.k, "table2_fixed")), "--reach-checkpoint", str(t.reach_policy),
-                           "--place-checkpoint", str(t.place_policy), "--reach-recovery-checkpoint", "none",
-                           "--json", str(t.table("table2_fixed"))])),
+             lambda: _table(t.table("table2_fixed"), lambda: api.run(
+                 "pick_place", "fixed", b.episodes_fixed, table_seed(t.k, "table2_fixed"),
+                 reach_checkpoint=str(t.reach_policy), place_checkpoint=str(t.place_policy),
+                 reach_recovery_checkpoint="none"))),
         ]
 
     def shared_stages(self, s: Shared, t0: Trial) -> list[tuple[str, Path, Callable[[], int]]]:
@@ -174,15 +170,16 @@ class Plan:
         def manager() -> int:
             from hrl.managers.learned import latest_checkpoint
 
+            from hrl import api
+
             done = latest_checkpoint(s.manager_run) if s.manager_run.is_dir() else None
-            argv = ["train-manager", "--run-dir", str(s.manager_run), "--num-envs", str(b.manager_envs),
-                    "--steps-per-env", str(b.manager_steps_per_env), "--seed", "0", "--perturb", "drop:0.3",
-                    "--reach-checkpoint", str(t0.reach_policy), "--reach-recovery-checkpoint",
-                    str(s.recovery_policy), "--place-checkpoint", str(t0.place_policy)]
-            if done is None:
-                return _cli(argv + ["--iterations", str(b.manager_iterations)])
-            it = int(done.stem.split("_")[1]) + 1
-            return _cli(argv + ["--resume", "--iterations", str(max(1, b.manager_iterations - it))])
+            it = 0 if done is None else int(done.stem.split("_")[1]) + 1
+            api.train_manager("pick_place", run_dir=s.manager_run, num_envs=b.manager_envs,
+                              steps_per_env=b.manager_steps_per_env, seed=0, perturb=("drop:0.3",),
+                              reach_checkpoint=t0.reach_policy, reach_recovery_checkpoint=s.recovery_policy,
+                              place_checkpoint=t0.place_policy, resume=done is not None,
+                              iterations=b.manager_iterations if done is None else max(1, b.manager_iterations - it))
+            return 0
 
         return [("recovery", s.recovery_policy, recovery),
                 ("manager", s.manager_checkpoint(b.manager_iterations), manager)]
@@ -190,16 +187,17 @@ class Plan:
     def learned_stages(self, s: Shared, t: Trial) -> list[tuple[str, Path, Callable[[], int]]]:
         b = self.budget
 
-        def row(name: str, extra: list[str]) -> Callable[[], int]:
-            return lambda: _cli(["run", "--manager", "learned", "--episodes", str(b.episodes_learned),
-                                 "--seed", str(table_seed(t.k, name)), "--reach-checkpoint", str(t.reach_policy),
-                                 "--reach-recovery-checkpoint", str(s.recovery_policy),
-                                 "--place-checkpoint", str(t.place_policy),
-                                 "--manager-checkpoint", str(s.manager_checkpoint(b.manager_iterations)),
-                                 "--json", str(t.table(name)), *extra])
+        def row(name: str, perturb: tuple[str, ...]) -> Callable[[], int]:
+            from hrl import api
 
-        return [("learned_nominal", t.table("learned_nominal"), row("learned_nominal", [])),
-                ("learned_drop03", t.table("learned_drop03"), row("learned_drop03", ["--perturb", "drop:0.3"]))]
+            return lambda: _table(t.table(name), lambda: api.run(
+                "pick_place", "learned", b.episodes_learned, table_seed(t.k, name),
+                reach_checkpoint=str(t.reach_policy), reach_recovery_checkpoint=str(s.recovery_policy),
+                place_checkpoint=str(t.place_policy), manager_checkpoint=str(s.manager_checkpoint(b.manager_iterations)),
+                perturb=perturb))
+
+        return [("learned_nominal", t.table("learned_nominal"), row("learned_nominal", ())),
+                ("learned_drop03", t.table("learned_drop03"), row("learned_drop03", ("drop:0.3",)))]
 
     # ------------------------------------------------------------------ running
     def all_stages(self) -> list[tuple[str, Optional[int], Path, Callable[[], int]]]:
@@ -242,7 +240,11 @@ class Plan:
             with RunLock(folder):  # one process per trial folder: trials sharing OUT cannot clash
                 if artifact.exists():
                     continue
-                code = fn()
+                try:
+                    code = fn()
+                except (UserError, FileNotFoundError) as exc:  # the user's to fix: say so, keep what is done
+                    self.log(f"reproduce: {where} {name}: {exc}")
+                    code = 2
             wall = time.perf_counter() - t0
             if code != 0:
                 self.log(f"reproduce: {where} {name} failed (exit {code}); fix it and run the same command again")

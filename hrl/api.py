@@ -1,0 +1,286 @@
+"""The library API under the CLI: what `hrl run`, `hrl eval-option`, `hrl train-option` and `hrl train-manager` do,
+as functions a script calls. The CLI parses flags and prints; `hrl reproduce` calls these as any user script would.
+
+    from hrl import api
+
+    summary = api.run("pick_place", "fixed", episodes=100, seed=20000)     # the JSON of `hrl run --json`
+    print(summary["rates"]["object_placed"], summary["per_object"]["cereal"])
+    res = api.evaluate_option("reach", "hrl/assets/reach.pt", episodes=200, seed=0, num_envs=2)
+
+Bad input is a `hrl.errors.UserError` (one line that says what to do), as on the command line.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any, Optional, Sequence
+
+from hrl.errors import UserError
+
+#: The managers `run` knows.
+MANAGERS: tuple[str, ...] = ("fixed", "retry", "learned")
+
+
+def resolve_options(reach_checkpoint: Optional[str] = None, place_checkpoint: Optional[str] = None,
+                    reach_recovery_checkpoint: Optional[str] = None, scripted: bool = False
+                    ) -> tuple[Optional[Path], Optional[Path], Optional[Path]]:
+    """(reach, place, recovery reach) checkpoints: the given ones, else the shipped ones (`hrl.defaults`); None is the
+    scripted controller (`scripted`), and for the recovery reach also "none" (the reach policy for every reach)."""
+    from hrl.defaults import resolve_checkpoint, resolve_recovery
+
+    return (resolve_checkpoint("reach", reach_checkpoint, scripted), resolve_checkpoint("place", place_checkpoint, scripted),
+            resolve_recovery(reach_recovery_checkpoint, reach_checkpoint, scripted))
+
+
+def build_manager(name: str, task: Any, env: Any, options: Sequence[Any], manager_checkpoint: Optional[str] = None
+                  ) -> tuple[Any, int]:
+    """The manager `name` for `task` over `options` in `env`, and its decision limit per episode
+    (`hrl.managers.base.decision_limit`; a learned manager keeps the one it was trained with)."""
+    from hrl.managers import FixedManager, RetryManager
+    from hrl.managers.base import decision_limit
+    from hrl.managers.choices import choices
+
+    if name == "learned":
+        from hrl.managers.learned import LearnedManager
+
+        if manager_checkpoint is None:
+            raise UserError("the learned manager needs a checkpoint (a model_<iteration>.pt of `hrl train-manager`)")
+        m = LearnedManager(manager_checkpoint, option_names=choices(env, options))
+        return m, m.max_decisions
+    if task.multi_object:
+        from hrl.managers.fixed import FixedOrderManager
+
+        return FixedOrderManager(task.order or env.unwrapped.objects, task.options), decision_limit("fixed", task)
+    if name == "retry":
+        return RetryManager(), decision_limit("retry", task)
+    if name == "fixed":
+        return FixedManager(), decision_limit("fixed", task)
+    raise UserError(f"unknown manager {name!r}; choose one of {', '.join(MANAGERS)}")
+
+
+def check_run(task: Any, manager: str, episodes: int, seed: int, object: Optional[str], perturb: Sequence[str]) -> None:
+    """The checks `run` makes before building anything; UserError on the first that fails."""
+    if manager not in MANAGERS:
+        raise UserError(f"unknown manager {manager!r}; choose one of {', '.join(MANAGERS)}")
+    if episodes < 1:
+        raise UserError("--episodes must be at least 1")
+    if seed < 0:
+        raise UserError(f"--seed must be >= 0 (numpy seeds robosuite's resets), got {seed}")
+    if task.multi_object and manager == "retry":
+        raise UserError(f"the retry manager is for single-object tasks; with --task {task.name} use fixed or learned")
+    if task.multi_object and object is not None:
+        raise UserError(f"--object fixes the object of a single-object task; {task.name} has {', '.join(task.objects)}")
+    if task.multi_object and perturb:
+        raise UserError("--perturb is for single-object tasks")
+
+
+def shipped_manager_checkpoint(task: Any) -> str:
+    """The shipped learned manager of `task` (hrl/assets); UserError naming what to pass where there is none."""
+    from hrl.defaults import shipped_manager
+
+    shipped = shipped_manager(task.name)
+    if shipped is None:
+        raise UserError(f"--manager learned needs --manager-checkpoint PATH (a model_<iteration>.pt of "
+                        f"`hrl train-manager --task {task.name}`, or its run folder); none is shipped for "
+                        f"the {task.name} task in hrl/assets")
+    return str(shipped)
+
+
+def run(task: str = "pick_place", manager: str = "fixed", episodes: int = 20, seed: int = 0, *,
+        object: Optional[str] = None, scripted: bool = False, reach_checkpoint: Optional[str] = None,
+        place_checkpoint: Optional[str] = None, reach_recovery_checkpoint: Optional[str] = None,
+        manager_checkpoint: Optional[str] = None, perturb: Sequence[str] = (), log_mcap: Optional[str] = None,
+        camera: Optional[str] = None, camera_size: tuple[int, int] = (320, 240), video: Optional[str] = None,
+        fps: float = 10.0) -> dict[str, Any]:
+    """Episodes seed, seed+1, ... of `task` with `manager` over the task's options; returns the summary that
+    `hrl run --json` writes (`hrl.metrics.summarize`: rates overall and per object, end states, failures with their
+    seeds, the options used). Checkpoints default to the shipped ones; the same seeds give the same episodes for
+    every manager (perturbations included).
+
+    log_mcap: write each episode to DIR/<manager>/ep_NNNNNN.mcap. camera: add that MuJoCo camera's frames to the
+    MCAP logs (with log_mcap) or record video (with video: DIR/<manager>/..., camera defaults to frontview)."""
+    import envs
+    from envs.tasks import get_task
+    from hrl.defaults import shown, task_options
+    from hrl.episode import run_episode
+    from hrl.mcaplog import EpisodeLogger, episode_outcome, episode_path, file_digest
+    from hrl.mcaplog.camera_feed import CameraFeed, EpisodeVideo, steps_per_frame
+    from hrl.metrics import summarize
+    from hrl.perturb import apply_perturbations, parse_perturbs
+    from hrl.progress import progress
+
+    spec = get_task(task)
+    check_run(spec, manager, episodes, seed, object, perturb)
+    if fps <= 0 or fps > 20:
+        raise UserError(f"--fps must be in (0, 20] (the control rate is 20 Hz), got {fps}")
+    if manager == "learned" and manager_checkpoint is None:
+        manager_checkpoint = shipped_manager_checkpoint(spec)
+    perturbations = parse_perturbs(list(perturb))  # a bad value is a ValueError that names the valid forms
+    reach_ck, place_ck, recovery_ck = resolve_options(reach_checkpoint, place_checkpoint, reach_recovery_checkpoint,
+                                                      scripted)
+    # a bad checkpoint fails before the env is built
+    options = task_options(spec, reach_ck, place_ck, recovery_ck, learned=manager == "learned")
+    env = envs.make(spec.name, seed=seed, object=object)
+    env, options = apply_perturbations(env, options, perturbations, seed=seed)
+    mgr, max_decisions = build_manager(manager, spec, env, options, manager_checkpoint)
+    checkpoints = {"reach": file_digest(reach_ck), "place": file_digest(place_ck)}
+    if recovery_ck is not None:
+        checkpoints["reach_recovery"] = file_digest(recovery_ck)
+    if manager == "learned":
+        checkpoints["manager"] = file_digest(mgr.checkpoint)
+    cam = _camera(env, camera, camera_size, bool(video), bool(log_mcap))
+    freq = float(getattr(env.unwrapped.robosuite, "control_freq", 20))
+    every = steps_per_frame(fps, freq)
+    feed = CameraFeed(cam, every, freq) if cam is not None and log_mcap else None
+    results = []
+    t0 = time.perf_counter()
+    try:
+        with progress(total=episodes, desc=f"run --manager {manager}", unit="ep") as bar:
+            for i in range(episodes):
+                s = seed + i
+                clip = EpisodeVideo(Path(video) / manager, i, env, cam, every, freq) if video and cam is not None else None
+                hooks = Hooks([] if clip is None else [clip])
+                try:
+                    if log_mcap:
+                        meta = {"seed": s, "manager": manager, "checkpoints": checkpoints,
+                                "perturb": [str(p) for p in perturbations]}
+                        with EpisodeLogger(episode_path(Path(log_mcap) / manager, i), env, meta, camera=feed) as log:
+                            hooks.sinks.insert(0, log)
+                            res = run_episode(env, mgr, options, seed=s, max_decisions=max_decisions,
+                                              on_step=hooks.on_step, on_option=hooks.on_option)
+                            log.close(episode_outcome(res))
+                    else:
+                        res = run_episode(env, mgr, options, seed=s, max_decisions=max_decisions,
+                                          on_step=hooks.on_step if hooks.sinks else None,
+                                          on_option=hooks.on_option if hooks.sinks else None)
+                except BaseException:
+                    if clip is not None:
+                        clip.abort()
+                    raise
+                if clip is not None:
+                    clip.close("placed" if res.object_placed else f"failed_{res.end_state or 'unknown'}")
+                results.append(res)
+                bar.set_postfix(placed=f"{sum(r.object_placed for r in results) / len(results):.0%}")
+                bar.update(1)
+    finally:
+        if cam is not None:
+            cam.close()
+    env.close()
+    summary = summarize(manager, seed, results, time.perf_counter() - t0)
+    summary["perturb"] = [str(p) for p in perturbations]
+    summary["task"] = spec.name
+    summary["options"] = {"reach": shown(reach_ck), "place": shown(place_ck)}
+    if recovery_ck is not None:
+        summary["options"]["reach_recovery"] = shown(recovery_ck)
+    return summary
+
+
+def _camera(env: Any, name: Optional[str], size: tuple[int, int], video: bool, log_mcap: bool) -> Any:
+    """The run's camera (one renderer for every episode), or None without a camera for the logs or a video."""
+    if name is not None and not (log_mcap or video):
+        raise UserError("--camera adds a camera to the MCAP logs or the videos: use it with --log-mcap DIR or --video DIR")
+    if not (video or (name and log_mcap)):
+        return None
+    from hrl.camera import Camera
+
+    return Camera(env.unwrapped.model, name or "frontview", size[0], size[1])
+
+
+class Hooks:
+    """Fans run_episode's step and option hooks out to several sinks (the MCAP logger, the video)."""
+
+    def __init__(self, sinks: list) -> None:
+        self.sinks = sinks
+
+    def on_step(self, *a: Any) -> None:
+        for s in self.sinks:
+            s.on_step(*a)
+
+    def on_option(self, *a: Any) -> None:
+        for s in self.sinks:
+            s.on_option(*a)
+
+
+def evaluate_option(option: str, checkpoint: Optional[str], episodes: int, seed: int, *,
+                    reach_checkpoint: Optional[str] = None, object: Optional[str] = None,
+                    log_mcap: Optional[str] = None, num_envs: int = 1, after_drop: float = 0.0,
+                    place_checkpoint: Optional[str] = None) -> dict[str, Any]:
+    """Deterministic evaluation of an option policy (`checkpoint` None: the scripted controller): Eq. 20 for reach;
+    Eq. 21, placed and drops for place; overall and per object, with the failed episodes' seeds. The dict that
+    `hrl eval-option --json` writes."""
+    from hrl.train.config import OPTIONS
+    from hrl.train.evaluate import evaluate_checkpoint
+
+    if option not in OPTIONS:
+        raise UserError(f"unknown option {option!r}; choose one of {', '.join(OPTIONS)}")
+    if episodes < 1:
+        raise UserError("--episodes must be at least 1")
+    if num_envs < 1:
+        raise UserError("--num-envs must be at least 1")
+    if num_envs > 1 and (checkpoint is None or log_mcap):
+        raise UserError("--num-envs > 1 needs a checkpoint and no --log-mcap: the scripted controller and MCAP "
+                        "logging need the env in this process; use --num-envs 1")
+    if (after_drop or place_checkpoint) and option != "reach":
+        raise UserError("--after-drop and --place-checkpoint are for the reach option (where a re-reach starts)")
+    if not 0.0 <= after_drop <= 1.0:
+        raise UserError(f"--after-drop must be a probability in [0, 1], got {after_drop}")
+    return evaluate_checkpoint(option, checkpoint, episodes, seed, reach_checkpoint, object, log_mcap=log_mcap,
+                               num_envs=num_envs, after_drop=after_drop, place_checkpoint=place_checkpoint)
+
+
+def train_option(option: str, run_dir: str | Path, *, recipe: str = "default", seed: int = 0, resume: bool = True,
+                 train: Optional[dict[str, Any]] = None, sac: Optional[dict[str, Any]] = None) -> int:
+    """Train `option` with the packaged `recipe` (`hrl.recipes`), its train and SAC settings overridden by `train` and
+    `sac`, into `run_dir`; with `resume`, from its newest checkpoint (or a fresh start where it has none). Returns 0,
+    or the trainer's exit status (a non-finite loss)."""
+    from hrl import recipes
+    from hrl.sac import SACConfig
+    from hrl.train.config import TrainConfig
+    from hrl.train.sac_trainer import train as run_training
+
+    r = recipes.load(option, recipe)
+    t = {**r.train, "option": option, "seed": seed, "recipe": recipe, **(train or {})}
+    s = dict(r.sac, **(sac or {}))
+    s.setdefault("seed", seed)
+    tc, sc = TrainConfig.from_dict(t, source=f"recipe {option}/{recipe}"), SACConfig.from_dict(s)
+    return run_training(tc, sc, run_dir, resume=resume)
+
+
+def train_manager(task: str = "pick_place", *, run_dir: Optional[str] = None, iterations: int = 40, num_envs: int = 4,
+                  steps_per_env: int = 16, seed: int = 0, resume: bool = False, object: Optional[str] = None,
+                  perturb: Sequence[str] = (), reach_checkpoint: Optional[Path] = None,
+                  place_checkpoint: Optional[Path] = None, reach_recovery_checkpoint: Optional[Path] = None,
+                  max_decisions: Optional[int] = None, step_cost: Optional[float] = None,
+                  mask_invalid: bool = True) -> Any:
+    """PPO (rsl-rl) training of the learned manager over `task`'s options (`hrl.train.manager_ppo`); the option
+    checkpoints as given (None: scripted). Returns its `TrainResult`."""
+    from envs.tasks import get_task
+    from hrl.managers.base import training_decision_limit
+    from hrl.managers.option_env import ManagerEnvConfig
+    from hrl.perturb import parse_perturbs
+    from hrl.train.manager_ppo import TrainManagerConfig, train_manager as ppo
+
+    if iterations < 1 or num_envs < 1 or steps_per_env < 1:
+        raise UserError("--iterations, --num-envs and --steps-per-env must each be at least 1")
+    spec = get_task(task)
+    if spec.multi_object and (object is not None or perturb):
+        raise UserError(f"--object and --perturb are for single-object tasks; {spec.name} has {', '.join(spec.objects)}")
+    max_decisions = training_decision_limit(spec) if max_decisions is None else max_decisions
+    if step_cost is None:  # a multi-object episode runs about 1,400 control steps
+        step_cost = 0.0002 if spec.multi_object else 0.001
+    if max_decisions < 1:
+        raise UserError("--max-decisions must be at least 1")
+    if step_cost < 0:
+        raise UserError("--step-cost is a cost: give a value >= 0")
+    cfg = TrainManagerConfig(
+        iterations=iterations, num_envs=num_envs, num_steps_per_env=steps_per_env, seed=seed,
+        **({"run_dir": str(run_dir)} if run_dir is not None else {}), resume=resume, task=spec.name, object=object,
+        perturb=tuple(str(p) for p in parse_perturbs(list(perturb))),
+        reach_checkpoint=None if reach_checkpoint is None else str(reach_checkpoint),
+        place_checkpoint=None if place_checkpoint is None else str(place_checkpoint),
+        reach_recovery_checkpoint=None if reach_recovery_checkpoint is None else str(reach_recovery_checkpoint),
+        env=ManagerEnvConfig(max_decisions=max_decisions, mask_invalid=mask_invalid, step_cost=step_cost),
+        num_mini_batches=min(4, num_envs * steps_per_env),
+    )
+    return ppo(cfg)
