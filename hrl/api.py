@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any, Optional, Sequence
 
 from hrl.errors import UserError
+from hrl.provenance import provenance
 
 #: The managers `run` knows.
 MANAGERS: tuple[str, ...] = ("fixed", "retry", "learned")
@@ -173,6 +174,8 @@ def run(task: str = "pick_place", manager: str = "fixed", episodes: int = 20, se
     summary["options"] = {"reach": shown(reach_ck), "place": shown(place_ck)}
     if recovery_ck is not None:
         summary["options"]["reach_recovery"] = shown(recovery_ck)
+    summary["provenance"] = provenance({"reach": reach_ck, "place": place_ck, "reach_recovery": recovery_ck,
+                                        "manager": getattr(mgr, "checkpoint", None)})
     return summary
 
 
@@ -225,8 +228,11 @@ def evaluate_option(option: str, checkpoint: Optional[str], episodes: int, seed:
         raise UserError("--after-drop and --place-checkpoint are for the reach option (where a re-reach starts)")
     if not 0.0 <= after_drop <= 1.0:
         raise UserError(f"--after-drop must be a probability in [0, 1], got {after_drop}")
-    return evaluate_checkpoint(option, checkpoint, episodes, seed, reach_checkpoint, object, log_mcap=log_mcap,
-                               num_envs=num_envs, after_drop=after_drop, place_checkpoint=place_checkpoint)
+    res = evaluate_checkpoint(option, checkpoint, episodes, seed, reach_checkpoint, object, log_mcap=log_mcap,
+                              num_envs=num_envs, after_drop=after_drop, place_checkpoint=place_checkpoint)
+    res["provenance"] = provenance({option: checkpoint, "reach_for_starts": reach_checkpoint,
+                                    "place_before_drop": place_checkpoint})
+    return res
 
 
 def train_option(option: str, run_dir: str | Path, *, recipe: str = "default", seed: int = 0, resume: bool = True,

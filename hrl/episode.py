@@ -126,9 +126,11 @@ def run_episode(
 def _finish(res: EpisodeResult, base: Any, objects: tuple[str, ...], multi: bool) -> None:
     """Fill the episode's outcome from the env's end state: the strict criterion, robosuite's check beside it, the
     final contact state and where each object lies (fake envs in unit tests may lack the placement methods)."""
+    spec = getattr(base, "task_spec", None)  # the task's own success criterion (`envs.tasks.Task.success`)
+    success = spec.success if spec is not None else (lambda env: env.all_placed() if multi else env.object_placed())
     if multi:
         res.objects_placed = dict(base.placed_objects())
-        res.object_placed = bool(base.all_placed())
+        res.object_placed = bool(success(base))
         current = base.object_name
         for o in objects:
             base.select(o)
@@ -136,7 +138,7 @@ def _finish(res: EpisodeResult, base: Any, objects: tuple[str, ...], multi: bool
         base.select(current)
         res.end_state = "placed" if res.object_placed else "unplaced"
     else:
-        res.object_placed = bool(base.object_placed())
+        res.object_placed = bool(success(base))
         state = getattr(base, "object_state", None)
         res.end_state = state() if state is not None else ("placed" if res.object_placed else "")
     placement = getattr(base, "placement", None)

@@ -38,3 +38,23 @@ def test_bad_input_is_a_one_line_user_error(call, message):
     with pytest.raises(UserError, match=message) as e:
         call()
     assert "\n" not in str(e.value)
+
+
+def test_result_json_records_where_it_came_from(tmp_path):
+    """Every result JSON carries the command, the commit, the versions and each checkpoint's sha256 (read back
+    from the file with hashlib, not from the code that wrote it)."""
+    import hashlib
+    import json
+
+    from hrl.cli import main as hrl_main
+
+    out = tmp_path / "r.json"
+    assert hrl_main(["run", "--scripted", "--episodes", "1", "--seed", "3", "--json", str(out)]) == 0
+    p = json.loads(out.read_text())["provenance"]
+    assert p["checkpoints"] == {"reach": None, "place": None, "reach_recovery": None, "manager": None}
+    assert p["versions"]["robosuite"] and p["versions"]["mujoco"] and p["versions"]["torch"]
+    assert p["commit"] is None or len(p["commit"].split("+")[0]) == 40
+    from hrl.defaults import SHIPPED
+
+    r = api.evaluate_option("reach", str(SHIPPED["reach"]), episodes=1, seed=0)
+    assert r["provenance"]["checkpoints"]["reach"] == hashlib.sha256(SHIPPED["reach"].read_bytes()).hexdigest()

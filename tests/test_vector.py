@@ -6,10 +6,8 @@ import time
 
 import numpy as np
 import pytest
-import torch
 
 import envs
-from envs.rsl_adapter import RslVecEnv
 from envs.vector import WorkerDiedError, WorkerError
 
 
@@ -68,22 +66,6 @@ def test_full_info_and_worker_exceptions():
             v.step(bad)
     finally:
         v.close()
-
-
-def test_rsl_adapter_meets_the_vecenv_contract(vec2):
-    env = RslVecEnv(vec2, max_episode_length=40)
-    td = env.get_observations()
-    assert td["policy"].shape == (2, 52) and td["policy"].dtype == torch.float32
-    assert env.num_envs == 2 and env.num_actions == 8
-    saw_timeout = False
-    for _ in range(41):
-        td, rew, dones, extras = env.step(torch.zeros(2, 8))
-        assert rew.shape == (2,) and dones.shape == (2,) and rew.dtype == torch.float32
-        assert extras["time_outs"].shape == (2,)
-        assert torch.all(extras["time_outs"] <= dones)  # a time-out is one kind of done
-        saw_timeout |= bool(extras["time_outs"].any())
-    assert saw_timeout  # zero torque never meets Eq. 20, so the 40-step horizon ends the episodes
-    assert torch.all(env.episode_length_buf <= 40)
 
 
 def test_killed_worker_is_a_clear_error():

@@ -52,7 +52,7 @@ def main(args: argparse.Namespace) -> int:
                               object=args.object, log_mcap=args.log_mcap, num_envs=args.num_envs,
                               after_drop=args.after_drop, place_checkpoint=args.place_checkpoint)
     for k, v in res.items():
-        if k == "per_object":
+        if k in ("per_object", "provenance"):  # per object below; provenance in --json
             continue
         if k == "failures":  # one row per failed episode: the count here, the seeds in --json
             print(f"{k:>20}: {len(v)}" + (" (reset seeds in --json)" if v and not args.json else ""))

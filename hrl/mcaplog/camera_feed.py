@@ -6,8 +6,6 @@ import os
 from pathlib import Path
 from typing import Any, Mapping, Optional
 
-import numpy as np
-
 from hrl.camera import Camera
 from hrl.mcaplog.video import H264Stream, Mp4Writer, draw_banner
 from hrl.errors import UserError
@@ -88,8 +86,3 @@ class EpisodeVideo:
 
     def abort(self) -> None:
         self._mp4.close(None)
-
-
-def frame_is_blank(rgb: np.ndarray) -> bool:
-    """True for a frame of one colour (what a failed GL context renders)."""
-    return float(np.asarray(rgb, dtype=np.float32).std()) < 1.0

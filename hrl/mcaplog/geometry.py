@@ -69,13 +69,6 @@ def fox_pose(pos: Sequence[float], q_wxyz: Sequence[float]) -> Pose:
     return Pose(position=Vector3(x=x, y=y, z=z), orientation=fox_quaternion(q_wxyz))
 
 
-def mat_to_wxyz(xmat: Sequence[float]) -> np.ndarray:
-    """A row-major 3x3 rotation (9,) as a MuJoCo quaternion (w, x, y, z)."""
-    q = np.empty(4)
-    mujoco.mju_mat2Quat(q, np.asarray(xmat, dtype=np.float64).reshape(9))
-    return q
-
-
 def timestamp_ns(ns: int) -> Timestamp:
     """Nanoseconds since the epoch as a foxglove Timestamp."""
     return Timestamp(sec=ns // 1_000_000_000, nsec=ns % 1_000_000_000)

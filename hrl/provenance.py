@@ -1,0 +1,50 @@
+"""Where a result came from, recorded in every result JSON: the command, the code's git commit, the package versions
+and the sha256 of each checkpoint used."""
+
+from __future__ import annotations
+
+import hashlib
+import subprocess
+import sys
+from importlib import metadata
+from pathlib import Path
+from typing import Mapping, Optional
+
+#: Distributions whose versions decide the numbers.
+PACKAGES: tuple[str, ...] = ("hrl", "robosuite", "mujoco", "torch", "rsl-rl-lib", "gymnasium", "numpy")
+
+
+def git_commit(where: Path = Path(__file__).resolve().parent) -> Optional[str]:
+    """The commit of the checkout `where` lies in, with "+dirty" if tracked files changed; None outside git."""
+    try:
+        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=where, capture_output=True, text=True, timeout=10)
+        if head.returncode != 0:
+            return None
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=where,
+                               capture_output=True, text=True, timeout=10).stdout.strip()
+        return head.stdout.strip() + ("+dirty" if dirty else "")
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
+def versions() -> dict[str, Optional[str]]:
+    out: dict[str, Optional[str]] = {}
+    for name in PACKAGES:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = None
+    return out
+
+
+def sha256(path: Optional[str | Path]) -> Optional[str]:
+    """The file's sha256 (hex), or None for no file (a scripted controller)."""
+    if path is None or not Path(path).is_file():
+        return None
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def provenance(checkpoints: Mapping[str, Optional[str | Path]]) -> dict:
+    """{"argv", "commit", "versions", "checkpoints": {name: sha256 or None}} for a result JSON."""
+    return {"argv": list(sys.argv), "commit": git_commit(), "versions": versions(),
+            "checkpoints": {k: sha256(v) for k, v in checkpoints.items()}}
