@@ -149,10 +149,14 @@ TASKS: dict[str, Task] = {}
 
 
 def register_task(task: Task, *, replace: bool = False) -> Task:
-    """Add `task` to `TASKS` (its name must be new unless replace=True); returns it."""
+    """Add `task` to `TASKS` (its name must be new unless replace=True) and register its gymnasium id
+    (`envs.registration.gym_id`); returns it."""
     if task.name in TASKS and not replace:
         raise ValueError(f"a task named {task.name!r} is already registered")
     TASKS[task.name] = task
+    from envs.registration import register_task_id
+
+    register_task_id(task.name)  # gymnasium.make("hrl/<Name>-v0") from now on
     return task
 
 

@@ -144,3 +144,25 @@ def test_options_use_only_the_documented_env_interface(pick_can):
     assert used and used <= allowed, used - allowed
     pick_can.reset(seed=0)
     assert isinstance(pick_can.unwrapped, OptionEnv)
+
+
+def test_gymnasium_ids_come_from_the_task_table_and_a_new_task_gets_one():
+    import dataclasses
+
+    import gymnasium
+
+    import envs
+    from envs.registration import gym_id
+    from envs.tasks import TASKS, get_task
+
+    assert {gym_id(t) for t in TASKS} <= set(gymnasium.registry)
+    assert gym_id("sort_can_bread") == "hrl/SortCanBread-v0" and "hrl/Sort-v0" in gymnasium.registry
+    short = dataclasses.replace(get_task("pick_place"), name="pick_place_short", horizon=50)
+    envs.register_task(short)
+    try:
+        env = gymnasium.make("hrl/PickPlaceShort-v0", object="can")
+        assert env.unwrapped.task_spec is short and env.unwrapped.horizon == 50
+        env.close()
+    finally:
+        TASKS.pop("pick_place_short")
+        gymnasium.registry.pop("hrl/PickPlaceShort-v0")
