@@ -40,9 +40,15 @@ def rates(results: Sequence[EpisodeResult]) -> dict[str, float]:
 
 
 def end_states(results: Sequence[EpisodeResult]) -> dict[str, float]:
-    """Fraction of episodes by where the object lay at the end (placed, upright, toppled, floor, moving)."""
+    """Fraction of episodes by where the object lay at the end (placed, upright, toppled, floor, moving); in a
+    multi-object task, fraction of (episode, object) pairs, each object with its own end state, so that the
+    fractions add up to 1 there too (per object: `per_object_placed`)."""
     from envs.pick_place_env import OBJECT_STATES
 
+    if results and results[0].objects_placed:
+        pairs = [s for r in results for s in r.end_states.values()]
+        n = max(len(pairs), 1)
+        return {k: sum(s == k for s in pairs) / n for k in OBJECT_STATES}
     n = max(len(results), 1)
     return {k: sum(r.end_state == k for r in results) / n for k in OBJECT_STATES}
 

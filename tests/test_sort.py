@@ -327,3 +327,22 @@ def test_the_shipped_sort_manager_chooses_among_pick_place_pairs():
     m = LearnedManager(path)
     assert m.option_names == ["pick_place:milk", "pick_place:bread", "pick_place:cereal", "pick_place:can"]
     assert m.meta["observation"] == "multi" and m.meta["task"] == "sort"
+
+
+def test_multi_object_end_states_add_up_to_one():
+    """Each object of a multi-object episode has its own end state; the summary's end states are fractions of
+    (episode, object) pairs, counted by hand here: 8 pairs, 5 placed, 2 toppled, 1 upright."""
+    from hrl.episode import EpisodeResult
+    from hrl.metrics import summarize
+
+    a = EpisodeResult(seed=1, object="can+bread", target_bin=-1, objects_placed={"can": True, "bread": False},
+                      end_states={"can": "placed", "bread": "toppled"})
+    b = EpisodeResult(seed=2, object="can+bread", target_bin=-1, objects_placed={"can": True, "bread": True},
+                      end_states={"can": "placed", "bread": "placed"})
+    c = EpisodeResult(seed=3, object="can+bread", target_bin=-1, objects_placed={"can": False, "bread": True},
+                      end_states={"can": "upright", "bread": "placed"})
+    d = EpisodeResult(seed=4, object="can+bread", target_bin=-1, objects_placed={"can": False, "bread": True},
+                      end_states={"can": "toppled", "bread": "placed"})
+    s = summarize("fixed", 1, [a, b, c, d], 1.0)
+    assert s["end_states"] == {"placed": 5 / 8, "upright": 1 / 8, "toppled": 2 / 8, "floor": 0.0, "moving": 0.0}
+    assert sum(s["end_states"].values()) == pytest.approx(1.0)
