@@ -378,38 +378,31 @@ class PickPlaceEnv(gym.Env):
         """The step info for observation `obs` of the current state; `object_held` is robosuite's grasp check
         on the selected object (among several objects, from the one check of every object)."""
         p_ee, p_pick = obs[P_EE], obs[P_PICK]
-        if self.task_spec.multi_object:
+        multi = self.task_spec.multi_object
+        if multi:
             hs = self.held_objects()
-            held = hs[self.object_name]
             placed = self.placed_objects()
-            return {
-                "object": self.object_name,
-                "target_bin": self.target_bin,
-                "object_held": held,
-                "object_placed": placed[self.object_name],
-                "object_placed_robosuite": self._placement.robosuite_placed(self.target_bin),
-                "fingers_on_object": self.fingers_on(),
-                "reach_eq20": reach_done(p_ee, p_pick),
-                "place_eq21": place_done(p_ee, self.p_place),
-                "object_in_hand": bool(np.linalg.norm(p_ee - p_pick) < DROP_DISTANCE),
-                "objects_placed": placed,
-                "all_placed": all(placed.values()),
-                "any_held": any(hs.values()),
-                "object_upright": self.object_rest_state(self.data) in ("upright", "moving"),
-                "home_error": float(np.abs(self.data.qpos[self.refs.qpos_idx] - self._q_home).max()),
-            }
-        held = self.object_held()
-        return {
+        info = {
             "object": self.object_name,
             "target_bin": self.target_bin,
-            "object_held": held,
-            "object_placed": self.object_placed(),
+            "object_held": hs[self.object_name] if multi else self.object_held(),
+            "object_placed": placed[self.object_name] if multi else self.object_placed(),
             "object_placed_robosuite": self._placement.robosuite_placed(self.target_bin),
             "fingers_on_object": self.fingers_on(),
             "reach_eq20": reach_done(p_ee, p_pick),
             "place_eq21": place_done(p_ee, self.p_place),
             "object_in_hand": bool(np.linalg.norm(p_ee - p_pick) < DROP_DISTANCE),
+            "multi_object": multi,  # several objects in the scene: the keys below are there too
         }
+        if multi:
+            info.update({
+                "objects_placed": placed,
+                "all_placed": all(placed.values()),
+                "any_held": any(hs.values()),
+                "object_upright": self.object_rest_state(self.data) in ("upright", "moving"),
+                "home_error": float(np.abs(self.data.qpos[self.refs.qpos_idx] - self._q_home).max()),
+            })
+        return info
 
     def step(self, action: Any):
         if self._needs_reset:

@@ -126,8 +126,9 @@ def run_episode(
 def _finish(res: EpisodeResult, base: Any, objects: tuple[str, ...], multi: bool) -> None:
     """Fill the episode's outcome from the env's end state: the strict criterion, robosuite's check beside it, the
     final contact state and where each object lies (fake envs in unit tests may lack the placement methods)."""
-    spec = getattr(base, "task_spec", None)  # the task's own success criterion (`envs.tasks.Task.success`)
-    success = spec.success if spec is not None else (lambda env: env.all_placed() if multi else env.object_placed())
+    # the task's own success criterion (`envs.tasks.Task.success`); a test double's spec may have none
+    success = getattr(getattr(base, "task_spec", None), "success", None) or (
+        lambda env: env.all_placed() if multi else env.object_placed())
     if multi:
         res.objects_placed = dict(base.placed_objects())
         res.object_placed = bool(success(base))

@@ -52,7 +52,7 @@ class ReachOption(_PolicyOption):
     def can_start(self, obs: np.ndarray, info: Mapping[str, Any]) -> bool:
         # Among several objects (info from a multi-object task): not towards an object already in its
         # bin, nor with another object in the hand.
-        if info.get("object_placed", False) and "objects_placed" in info:
+        if info.get("multi_object", False) and info.get("object_placed", False):
             return False
         return not info.get("any_held", False) and not reach_done(obs[P_EE], obs[P_PICK])
 

@@ -146,7 +146,7 @@ class FakeSortEnv(gym.Env):
     def _info(self) -> dict[str, Any]:
         return {"object": self.object_name, "target_bin": 0, "object_held": False,
                 "object_placed": self.placed[self.object_name], "objects_placed": dict(self.placed),
-                "all_placed": all(self.placed.values()), "knocked": self.knocked}
+                "all_placed": all(self.placed.values()), "knocked": self.knocked, "multi_object": True}
 
     def _obs(self) -> np.ndarray:
         return np.array([self.top == "a", self.top == "b"], dtype=np.float32)
