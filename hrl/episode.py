@@ -56,8 +56,10 @@ class EpisodeResult:
 
     def option_sequence(self) -> list[str]:
         """The options run, in order, as `option:reason:steps` (e.g. "reach:success:42"; "reach@can:..."
-        where a multi-object manager chose the object)."""
-        return [f"{_shown(r)}:{r.reason.value}:{r.steps}" for r in self.options]
+        where a multi-object manager chose the object; a compound option's parts follow in brackets)."""
+        return [f"{_shown(r)}:{r.reason.value}:{r.steps}"
+                + (" [" + " ".join(f"{p.option}:{p.reason.value}:{p.steps}" for p in r.parts) + "]" if r.parts else "")
+                for r in self.options]
 
     def timeline(self) -> list[tuple[str, int, int, str]]:
         """(option, first step, last step, reason) per option run."""
@@ -168,5 +170,6 @@ def _tally(res: EpisodeResult, r: OptionResult) -> None:
     """OR each flag the option reports (`options.registry`) into the episode's flags."""
     from options.registry import flags_of
 
-    for f in flags_of(r.option):
-        res.flags[f.name] = res.flags.get(f.name, False) or bool(f.rule(r))
+    for run in (r, *r.parts):  # a compound option's parts report their own flags (reach_eq20, place_eq21, ...)
+        for f in flags_of(run.option):
+            res.flags[f.name] = res.flags.get(f.name, False) or bool(f.rule(run))

@@ -23,6 +23,9 @@ class OptionResult:
     terminated: bool = False  # the env episode terminated during the option
     truncated: bool = False  # the env episode hit its horizon during the option
     object: Optional[str] = None  # the object it acted on, where a multi-object task's manager chose one
+    parts: tuple["OptionResult", ...] = ()
+    """A compound option's parts as they ran (`options.sequence.SequenceOption.trace`): name, reason and steps each;
+    their obs and info are the compound's last."""
 
     @property
     def label(self) -> str:
@@ -67,4 +70,5 @@ def run_option(
             reason = getattr(option, "budget_reason", Reason.TIMEOUT)
         if reason is None and (terminated or truncated):
             reason = Reason.TIMEOUT  # the env's episode ended under the option (see `terminated`, `truncated`)
-    return OptionResult(option.name, reason, steps, ret, obs, info, terminated, truncated)
+    parts = tuple(OptionResult(name, Reason(why), n, 0.0, obs, info) for name, why, n in getattr(option, "trace", ()))
+    return OptionResult(option.name, reason, steps, ret, obs, info, terminated, truncated, parts=parts)

@@ -346,3 +346,45 @@ def test_multi_object_end_states_add_up_to_one():
     s = summarize("fixed", 1, [a, b, c, d], 1.0)
     assert s["end_states"] == {"placed": 5 / 8, "upright": 1 / 8, "toppled": 2 / 8, "floor": 0.0, "moving": 0.0}
     assert sum(s["end_states"].values()) == pytest.approx(1.0)
+
+
+def test_a_compound_option_s_parts_report_their_flags():
+    """A pick_place run whose reach met Eq. 20 and whose place timed out sets reach_eq20 and grasp, not place_eq21,
+    and its parts show in the option sequence: built from the trace the option keeps, through the real runner."""
+    from hrl.episode import EpisodeResult, _tally
+    from options.base import Option, Reason
+    from options.runner import run_option
+
+    class Traced(Option):
+        name, budget = "pick_place", 5
+
+        def can_start(self, obs, info):
+            return True
+
+        def start(self, env):
+            self.trace = []
+
+        def act(self, obs):
+            return np.zeros(8, dtype=np.float32)
+
+        def termination(self, obs, info):
+            self.trace = [("home", "success", 1), ("reach", "success", 2), ("grasp", "success", 1),
+                          ("place", "timeout", 1)]
+            return Reason.FAILED
+
+    class OneStep:
+        last_obs, last_info = np.zeros(52, dtype=np.float32), {}
+
+        @property
+        def unwrapped(self):
+            return self
+
+        def step(self, a):
+            return np.zeros(52, dtype=np.float32), 0.0, False, False, {}
+
+    r = run_option(OneStep(), Traced(), OneStep.last_obs, {})
+    assert [p.option for p in r.parts] == ["home", "reach", "grasp", "place"] and r.parts[3].reason is Reason.TIMEOUT
+    res = EpisodeResult(seed=0, object="can", target_bin=3, options=[r])
+    _tally(res, r)
+    assert res.flags["reach_eq20"] and res.flags["grasp"] and not res.flags["place_eq21"]
+    assert res.option_sequence() == ["pick_place:failed:1 [home:success:1 reach:success:2 grasp:success:1 place:timeout:1]"]
