@@ -165,7 +165,8 @@ def get_task(name: str) -> Task:
     try:
         return TASKS[name]
     except KeyError:
-        raise UserError(f"unknown task {name!r}; choose one of {', '.join(TASKS)}") from None
+        raise UserError(f"unknown task {name!r}; choose one of {', '.join(TASKS)}, or add one with "
+                        "envs.register_task(Task(...)) in a module imported first (docs/EXTENDING.md)") from None
 
 
 #: The fixed manager's order in `sort`: the cereal first (the tallest box, the one most often knocked over by the

@@ -200,9 +200,8 @@ def test_damaged_manager_checkpoints_each_get_one_line(tmp_path, capsys):
 
 
 def test_shipped_policies_act_as_before():
-    """The shipped files load safely and act as recorded when they were shipped: reach's actions were recorded
-    with the old `weights_only=False` loader before loading was made safe; place, the recovery reach (and the
-    manager) were replaced afterwards by trial 0 of `hrl reproduce` and recorded then. To float32 rounding:
+    """The shipped files load safely and act as recorded when they were shipped (trial 0 of `hrl reproduce` with the
+    per-object P_place; `python tests/record_shipped_actions.py` re-records them on purpose). To float32 rounding:
     torch's CPU kernels differ in the last bits between processors (1.3e-6 at most on an AMD EPYC against the
     recording machine), while other weights move actions by orders of magnitude more."""
     data = np.load(ROOT / "tests" / "data" / "shipped_actions.npz")
