@@ -76,6 +76,14 @@ def check_run(task: Any, manager: str, episodes: int, seed: int, object: Optiona
         raise UserError("--perturb is for single-object tasks")
 
 
+def check_capture(camera: Optional[str], log_mcap: Optional[str], video: Optional[str], fps: float) -> None:
+    """The checks on what `run` records besides the tables (camera, frame rate); UserError on the first that fails."""
+    if camera is not None and not (log_mcap or video):
+        raise UserError("--camera adds a camera to the MCAP logs or the videos: use it with --log-mcap DIR or --video DIR")
+    if fps <= 0 or fps > 20:
+        raise UserError(f"--fps must be in (0, 20] (the control rate is 20 Hz), got {fps}")
+
+
 def shipped_manager_checkpoint(task: Any) -> str:
     """The shipped learned manager of `task` (hrl/assets); UserError naming what to pass where there is none."""
     from hrl.defaults import shipped_manager
@@ -105,7 +113,7 @@ def run(task: str = "pick_place", manager: str = "fixed", episodes: int = 20, se
     from envs.tasks import get_task
     from hrl.defaults import shown, task_options
     from hrl.episode import run_episode
-    from hrl.mcaplog import EpisodeLogger, episode_outcome, episode_path, file_digest
+    from hrl.mcaplog import EpisodeLogger, episode_outcome, episode_path
     from hrl.mcaplog.camera_feed import CameraFeed, EpisodeVideo, steps_per_frame
     from hrl.metrics import summarize
     from hrl.perturb import apply_perturbations, parse_perturbs
@@ -113,8 +121,7 @@ def run(task: str = "pick_place", manager: str = "fixed", episodes: int = 20, se
 
     spec = get_task(task)
     check_run(spec, manager, episodes, seed, object, perturb)
-    if fps <= 0 or fps > 20:
-        raise UserError(f"--fps must be in (0, 20] (the control rate is 20 Hz), got {fps}")
+    check_capture(camera, log_mcap, video, fps)
     if manager == "learned" and manager_checkpoint is None:
         manager_checkpoint = shipped_manager_checkpoint(spec)
     perturbations = parse_perturbs(list(perturb))  # a bad value is a ValueError that names the valid forms
@@ -125,11 +132,15 @@ def run(task: str = "pick_place", manager: str = "fixed", episodes: int = 20, se
     env = envs.make(spec.name, seed=seed, object=object)
     env, options = apply_perturbations(env, options, perturbations, seed=seed)
     mgr, max_decisions = build_manager(manager, spec, env, options, manager_checkpoint)
-    checkpoints = {"reach": file_digest(reach_ck), "place": file_digest(place_ck)}
+    # every checkpoint read once: the result's provenance, and the MCAP metadata's digests from it
+    origin = provenance({"reach": reach_ck, "place": place_ck, "reach_recovery": recovery_ck,
+                         "manager": getattr(mgr, "checkpoint", None)})
+    digest = {k: "scripted" if h is None else "sha256:" + h for k, h in origin["checkpoints"].items()}
+    checkpoints = {k: digest[k] for k in ("reach", "place")}
     if recovery_ck is not None:
-        checkpoints["reach_recovery"] = file_digest(recovery_ck)
+        checkpoints["reach_recovery"] = digest["reach_recovery"]
     if manager == "learned":
-        checkpoints["manager"] = file_digest(mgr.checkpoint)
+        checkpoints["manager"] = digest["manager"]
     cam = _camera(env, camera, camera_size, bool(video), bool(log_mcap))
     freq = float(getattr(env.unwrapped.robosuite, "control_freq", 20))
     every = steps_per_frame(fps, freq)
@@ -174,15 +185,12 @@ def run(task: str = "pick_place", manager: str = "fixed", episodes: int = 20, se
     summary["options"] = {"reach": shown(reach_ck), "place": shown(place_ck)}
     if recovery_ck is not None:
         summary["options"]["reach_recovery"] = shown(recovery_ck)
-    summary["provenance"] = provenance({"reach": reach_ck, "place": place_ck, "reach_recovery": recovery_ck,
-                                        "manager": getattr(mgr, "checkpoint", None)})
+    summary["provenance"] = origin
     return summary
 
 
 def _camera(env: Any, name: Optional[str], size: tuple[int, int], video: bool, log_mcap: bool) -> Any:
     """The run's camera (one renderer for every episode), or None without a camera for the logs or a video."""
-    if name is not None and not (log_mcap or video):
-        raise UserError("--camera adds a camera to the MCAP logs or the videos: use it with --log-mcap DIR or --video DIR")
     if not (video or (name and log_mcap)):
         return None
     from hrl.camera import Camera

@@ -37,14 +37,19 @@ def versions() -> dict[str, Optional[str]]:
     return out
 
 
-def sha256(path: Optional[str | Path]) -> Optional[str]:
-    """The file's sha256 (hex), or None for no file (a scripted controller)."""
-    if path is None or not Path(path).is_file():
-        return None
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+def file_sha256(path: str | Path) -> str:
+    """The file's sha256 (hex), read in 1 MiB blocks: the one checkpoint digest of hrl (MCAP metadata, logs and
+    result JSONs all derive theirs from it)."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
 
 
 def provenance(checkpoints: Mapping[str, Optional[str | Path]]) -> dict:
-    """{"argv", "commit", "versions", "checkpoints": {name: sha256 or None}} for a result JSON."""
+    """{"argv", "commit", "versions", "checkpoints": {name: sha256, or None for no file (a scripted controller)}}
+    for a result JSON."""
     return {"argv": list(sys.argv), "commit": git_commit(), "versions": versions(),
-            "checkpoints": {k: sha256(v) for k, v in checkpoints.items()}}
+            "checkpoints": {k: None if v is None or not Path(v).is_file() else file_sha256(v)
+                            for k, v in checkpoints.items()}}

@@ -76,10 +76,7 @@ def main(args: argparse.Namespace) -> int:
     for m in managers:  # every check before the first episode runs
         api.check_run(task, m, args.episodes, args.seed, args.object, args.perturb or ())
     size = parse_size(args.camera_size)
-    if args.camera is not None and not (args.log_mcap or args.video):
-        raise UserError("--camera adds a camera to the MCAP logs or the videos: use it with --log-mcap DIR or --video DIR")
-    if args.fps <= 0 or args.fps > 20:
-        raise UserError(f"--fps must be in (0, 20] (the control rate is 20 Hz), got {args.fps}")
+    api.check_capture(args.camera, args.log_mcap, args.video, args.fps)
     if args.manager_checkpoint is not None and "learned" not in managers:
         raise UserError("--manager-checkpoint is only used with --manager learned")
     manager_ck = args.manager_checkpoint

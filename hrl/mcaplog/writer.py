@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import enum
 import functools
-import hashlib
 import importlib.metadata
 import json
 import math
@@ -62,6 +61,7 @@ from foxglove.messages import (
     Vector3,
 )
 
+from hrl.provenance import file_sha256
 from hrl.mcaplog.geometry import (
     WORLD_FRAME,
     SceneGeometry,
@@ -208,11 +208,7 @@ def file_digest(path: Optional[str | os.PathLike]) -> str:
     """`sha256:<hex>` of a checkpoint file, for the `checkpoints` metadata; `scripted` for None."""
     if path is None:
         return "scripted"
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return "sha256:" + h.hexdigest()
+    return "sha256:" + file_sha256(path)
 
 
 def episode_outcome(result: Any) -> dict[str, Any]:

@@ -34,10 +34,12 @@ def stage_files(artifact: Path) -> list[Path]:
     """The files under OUT to keep for the stage whose artifact is `artifact`."""
     folder = artifact.parent
     if artifact.name == "policy.pt":
-        return [folder / n for n in RUN_FILES if (folder / n).is_file()]
-    if artifact.name.startswith("model_"):
-        return [artifact] + [folder / "config.json"] * (folder / "config.json").is_file()
-    return [p for p in (artifact, artifact.with_suffix(".txt")) if p.is_file()]
+        candidates = [folder / n for n in RUN_FILES]
+    elif artifact.name.startswith("model_"):
+        candidates = [artifact, folder / "config.json"]
+    else:
+        candidates = [artifact, artifact.with_suffix(".txt")]
+    return [p for p in candidates if p.is_file()]
 
 
 def write_episodes(run_dir: Path) -> Optional[Path]:

@@ -7,7 +7,6 @@ entry by entry; any problem is a `CheckpointError` that names the file and what 
 
 from __future__ import annotations
 
-import hashlib
 import re
 from pathlib import Path
 from typing import Any, Callable, Optional
@@ -18,6 +17,7 @@ import torch
 from envs.layout import ACT_DIM, OBS_DIM, OBS_LAYOUT
 from hrl.atomic import write_atomic
 from hrl.errors import CheckpointError
+from hrl.provenance import file_sha256
 from hrl.torch_io import describe_error, safe_torch_load  # noqa: F401  (re-exported)
 
 _CKPT = re.compile(r"ckpt_(\d+)\.pt$")
@@ -54,7 +54,7 @@ def prune(run_dir: str | Path, keep: int) -> None:
 
 def file_hash(path: str | Path) -> str:
     """sha256 of a file (first 16 hex digits), for logs that name which checkpoint ran."""
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
+    return file_sha256(path)[:16]
 
 
 def _require(cond: bool, path: Path, what: str) -> None:
