@@ -12,7 +12,9 @@ Bad input is a `hrl.errors.UserError` (one line that says what to do), as on the
 
 from __future__ import annotations
 
+import functools
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Optional, Sequence
 
@@ -96,89 +98,163 @@ def shipped_manager_checkpoint(task: Any) -> str:
     return str(shipped)
 
 
+@dataclass(frozen=True)
+class RunSpec:
+    """Everything one process needs to run episodes of `run` (picklable, for the worker processes): the task, the
+    manager and the resolved checkpoints (None: scripted), what is recorded, and the digests the MCAP files carry."""
+
+    task: str
+    manager: str
+    seed: int
+    object: Optional[str]
+    reach: Optional[Path]
+    place: Optional[Path]
+    recovery: Optional[Path]
+    manager_checkpoint: Optional[str]
+    perturb: tuple[str, ...]
+    log_mcap: Optional[str]
+    camera: Optional[str]
+    camera_size: tuple[int, int]
+    video: Optional[str]
+    fps: float
+    checkpoints: dict[str, str]
+
+
+class EpisodeSession:
+    """One process's env, options, manager and recorders for `RunSpec`; `session(i)` runs episode i (seed
+    spec.seed + i) and returns its `hrl.episode.EpisodeResult`. An episode's result depends on its seed alone, so
+    any split of the episodes over processes gives the same results."""
+
+    def __init__(self, spec: RunSpec) -> None:
+        import envs
+        from envs.tasks import get_task
+        from hrl.defaults import task_options
+        from hrl.mcaplog.camera_feed import CameraFeed, steps_per_frame
+        from hrl.perturb import apply_perturbations, parse_perturbs
+
+        self.spec = spec
+        task = get_task(spec.task)
+        options = task_options(task, spec.reach, spec.place, spec.recovery, learned=spec.manager == "learned")
+        self.perturbations = parse_perturbs(list(spec.perturb))
+        env = envs.make(task.name, seed=spec.seed, object=spec.object)
+        self.env, self.options = apply_perturbations(env, options, self.perturbations, seed=spec.seed)
+        self.manager, self.max_decisions = build_manager(spec.manager, task, self.env, self.options,
+                                                         spec.manager_checkpoint)
+        self.cam = _camera(self.env, spec.camera, spec.camera_size, bool(spec.video), bool(spec.log_mcap))
+        self.freq = float(getattr(self.env.unwrapped.robosuite, "control_freq", 20))
+        self.every = steps_per_frame(spec.fps, self.freq)
+        self.feed = CameraFeed(self.cam, self.every, self.freq) if self.cam is not None and spec.log_mcap else None
+
+    def __call__(self, i: int) -> Any:
+        from hrl.episode import run_episode
+        from hrl.mcaplog import EpisodeLogger, episode_outcome, episode_path
+        from hrl.mcaplog.camera_feed import EpisodeVideo
+
+        spec, env, s = self.spec, self.env, self.spec.seed + i
+        clip = (EpisodeVideo(Path(spec.video) / spec.manager, i, env, self.cam, self.every, self.freq)
+                if spec.video and self.cam is not None else None)
+        hooks = Hooks([] if clip is None else [clip])
+        try:
+            if spec.log_mcap:
+                meta = {"seed": s, "manager": spec.manager, "checkpoints": spec.checkpoints,
+                        "perturb": list(spec.perturb)}
+                with EpisodeLogger(episode_path(Path(spec.log_mcap) / spec.manager, i), env, meta,
+                                   camera=self.feed) as log:
+                    hooks.sinks.insert(0, log)
+                    res = run_episode(env, self.manager, self.options, seed=s, max_decisions=self.max_decisions,
+                                      on_step=hooks.on_step, on_option=hooks.on_option)
+                    log.close(episode_outcome(res))
+            else:
+                res = run_episode(env, self.manager, self.options, seed=s, max_decisions=self.max_decisions,
+                                  on_step=hooks.on_step if hooks.sinks else None,
+                                  on_option=hooks.on_option if hooks.sinks else None)
+        except BaseException:
+            if clip is not None:
+                clip.abort()
+            raise
+        if clip is not None:
+            clip.close("placed" if res.object_placed else f"failed_{res.end_state or 'unknown'}")
+        return res
+
+    def close(self) -> None:
+        if self.cam is not None:
+            self.cam.close()
+        self.env.close()
+
+
 def run(task: str = "pick_place", manager: str = "fixed", episodes: int = 20, seed: int = 0, *,
         object: Optional[str] = None, scripted: bool = False, reach_checkpoint: Optional[str] = None,
         place_checkpoint: Optional[str] = None, reach_recovery_checkpoint: Optional[str] = None,
         manager_checkpoint: Optional[str] = None, perturb: Sequence[str] = (), log_mcap: Optional[str] = None,
         camera: Optional[str] = None, camera_size: tuple[int, int] = (320, 240), video: Optional[str] = None,
-        fps: float = 10.0) -> dict[str, Any]:
+        fps: float = 10.0, workers: int = 1, episode_results: Optional[list] = None) -> dict[str, Any]:
     """Episodes seed, seed+1, ... of `task` with `manager` over the task's options; returns the summary that
     `hrl run --json` writes (`hrl.metrics.summarize`: rates overall and per object, end states, failures with their
     seeds, the options used). Checkpoints default to the shipped ones; the same seeds give the same episodes for
     every manager (perturbations included).
 
     log_mcap: write each episode to DIR/<manager>/ep_NNNNNN.mcap. camera: add that MuJoCo camera's frames to the
-    MCAP logs (with log_mcap) or record video (with video: DIR/<manager>/..., camera defaults to frontview)."""
-    import envs
+    MCAP logs (with log_mcap) or record video (with video: DIR/<manager>/..., camera defaults to frontview).
+    workers: run the episodes in that many processes (`hrl.parallel`; 1: in this one), with the same results.
+    episode_results: a list that gets each episode's `hrl.episode.EpisodeResult`, in seed order."""
     from envs.tasks import get_task
     from hrl.defaults import shown, task_options
-    from hrl.episode import run_episode
-    from hrl.mcaplog import EpisodeLogger, episode_outcome, episode_path
-    from hrl.mcaplog.camera_feed import CameraFeed, EpisodeVideo, steps_per_frame
     from hrl.metrics import summarize
-    from hrl.perturb import apply_perturbations, parse_perturbs
+    from hrl.parallel import map_in_workers
+    from hrl.perturb import parse_perturbs
     from hrl.progress import progress
 
     spec = get_task(task)
     check_run(spec, manager, episodes, seed, object, perturb)
     check_capture(camera, log_mcap, video, fps)
+    if workers < 1:
+        raise UserError(f"--workers must be at least 1, got {workers}")
     if manager == "learned" and manager_checkpoint is None:
         manager_checkpoint = shipped_manager_checkpoint(spec)
     perturbations = parse_perturbs(list(perturb))  # a bad value is a ValueError that names the valid forms
     reach_ck, place_ck, recovery_ck = resolve_options(reach_checkpoint, place_checkpoint, reach_recovery_checkpoint,
                                                       scripted)
-    # a bad checkpoint fails before the env is built
-    options = task_options(spec, reach_ck, place_ck, recovery_ck, learned=manager == "learned")
-    env = envs.make(spec.name, seed=seed, object=object)
-    env, options = apply_perturbations(env, options, perturbations, seed=seed)
-    mgr, max_decisions = build_manager(manager, spec, env, options, manager_checkpoint)
+    # a bad checkpoint fails here, before any env is built
+    task_options(spec, reach_ck, place_ck, recovery_ck, learned=manager == "learned")
+    if manager == "learned":
+        from hrl.managers.learned import LearnedManager
+
+        manager_checkpoint = str(LearnedManager(manager_checkpoint).checkpoint)  # a run folder: its newest
     # every checkpoint read once: the result's provenance, and the MCAP metadata's digests from it
     origin = provenance({"reach": reach_ck, "place": place_ck, "reach_recovery": recovery_ck,
-                         "manager": getattr(mgr, "checkpoint", None)})
+                         "manager": manager_checkpoint})
     digest = {k: "scripted" if h is None else "sha256:" + h for k, h in origin["checkpoints"].items()}
     checkpoints = {k: digest[k] for k in ("reach", "place")}
     if recovery_ck is not None:
         checkpoints["reach_recovery"] = digest["reach_recovery"]
     if manager == "learned":
         checkpoints["manager"] = digest["manager"]
-    cam = _camera(env, camera, camera_size, bool(video), bool(log_mcap))
-    freq = float(getattr(env.unwrapped.robosuite, "control_freq", 20))
-    every = steps_per_frame(fps, freq)
-    feed = CameraFeed(cam, every, freq) if cam is not None and log_mcap else None
-    results = []
+    rs = RunSpec(spec.name, manager, seed, object, reach_ck, place_ck, recovery_ck, manager_checkpoint,
+                 tuple(str(p) for p in perturbations), log_mcap, camera, tuple(camera_size), video, fps, checkpoints)
+    n = min(workers, episodes)
     t0 = time.perf_counter()
-    try:
-        with progress(total=episodes, desc=f"run --manager {manager}", unit="ep") as bar:
-            for i in range(episodes):
-                s = seed + i
-                clip = EpisodeVideo(Path(video) / manager, i, env, cam, every, freq) if video and cam is not None else None
-                hooks = Hooks([] if clip is None else [clip])
-                try:
-                    if log_mcap:
-                        meta = {"seed": s, "manager": manager, "checkpoints": checkpoints,
-                                "perturb": [str(p) for p in perturbations]}
-                        with EpisodeLogger(episode_path(Path(log_mcap) / manager, i), env, meta, camera=feed) as log:
-                            hooks.sinks.insert(0, log)
-                            res = run_episode(env, mgr, options, seed=s, max_decisions=max_decisions,
-                                              on_step=hooks.on_step, on_option=hooks.on_option)
-                            log.close(episode_outcome(res))
-                    else:
-                        res = run_episode(env, mgr, options, seed=s, max_decisions=max_decisions,
-                                          on_step=hooks.on_step if hooks.sinks else None,
-                                          on_option=hooks.on_option if hooks.sinks else None)
-                except BaseException:
-                    if clip is not None:
-                        clip.abort()
-                    raise
-                if clip is not None:
-                    clip.close("placed" if res.object_placed else f"failed_{res.end_state or 'unknown'}")
-                results.append(res)
-                bar.set_postfix(placed=f"{sum(r.object_placed for r in results) / len(results):.0%}")
-                bar.update(1)
-    finally:
-        if cam is not None:
-            cam.close()
-    env.close()
+    with progress(total=episodes, desc=f"run --manager {manager}" + (f" x{n}" if n > 1 else ""), unit="ep") as bar:
+        placed = [0, 0]
+
+        def tick(i: int, res: Any) -> None:
+            placed[0] += bool(res.object_placed)
+            placed[1] += 1
+            bar.set_postfix(placed=f"{placed[0] / placed[1]:.0%}")
+            bar.update(1)
+
+        if n > 1:
+            results = map_in_workers(functools.partial(EpisodeSession, rs), episodes, n, on_result=tick)
+        else:
+            session = EpisodeSession(rs)
+            try:
+                results = []
+                for i in range(episodes):
+                    results.append(session(i))
+                    tick(i, results[-1])
+            finally:
+                session.close()
+    if episode_results is not None:
+        episode_results.extend(results)
     summary = summarize(manager, seed, results, time.perf_counter() - t0)
     summary["perturb"] = [str(p) for p in perturbations]
     summary["task"] = spec.name
@@ -186,6 +262,8 @@ def run(task: str = "pick_place", manager: str = "fixed", episodes: int = 20, se
     if recovery_ck is not None:
         summary["options"]["reach_recovery"] = shown(recovery_ck)
     summary["provenance"] = origin
+    if n > 1:
+        summary["workers"] = n
     return summary
 
 

@@ -169,3 +169,44 @@ def bench_train(steps: int = 3000, seed: int = 0, variants: tuple[str, ...] = tu
         "train_config": "batch 256, 256x256 critics with LayerNorm, updates from step 256; env_process: the env "
                         "steps in a worker process while the learner updates",
     }
+
+
+def bench_eval(episodes: int = 40, seed: int = 20000, workers: int = 0) -> dict[str, Any]:
+    """Evaluation speed, control steps/s start-up included, against plain robosuite stepping in the same run.
+
+    Four measurements with the shipped policies: the fixed pick-and-place pipeline (`hrl.api.run`, as Table 2 and
+    `hrl run`) and the reach evaluation (`hrl.api.evaluate_option`, as Table 1), each in this process and in
+    `workers` processes (0: one per core). The reference is taken before and after and averaged; the episodes are
+    the same in both modes (`hrl.parallel`), so their steps are too.
+    """
+    import envs
+    from hrl import api
+    from hrl.defaults import resolve_checkpoint
+    from hrl.parallel import default_workers
+
+    n = workers or default_workers()
+    if episodes < 1 or n < 1:
+        raise UserError("--episodes and --workers must be at least 1")
+    rng = np.random.default_rng(seed)
+    plain = envs.make("reach", seed=seed, fast=False)
+    plain.reset(seed=seed)
+    ref_before = _rate(_stepper(plain, rng, full=False), 600)
+    rates: dict[str, float] = {}
+    for label, w in (("in_process", 1), (f"workers_{n}", n)):
+        results: list = []
+        t0 = time.perf_counter()
+        api.run("pick_place", "fixed", episodes, seed, workers=w, episode_results=results)
+        rates[f"pipeline_{label}"] = sum(r.steps for r in results) / (time.perf_counter() - t0)
+        reach = api.evaluate_option("reach", str(resolve_checkpoint("reach", None, False)), episodes, seed,
+                                    num_envs=w)
+        rates[f"reach_{label}"] = float(reach["steps_per_s"])
+    ref_after = _rate(_stepper(plain, rng, full=False), 600)
+    plain.close()
+    ref = (ref_before + ref_after) / 2
+    return {
+        "robosuite_steps_per_s": ref, "robosuite_before_after": [ref_before, ref_after],
+        "episodes": episodes, "seed": seed, "workers": n,
+        "eval_steps_per_s": rates,
+        "eval_ratio": {k: v / ref for k, v in rates.items()},
+        "workers_speedup": {k: rates[f"{k}_workers_{n}"] / rates[f"{k}_in_process"] for k in ("pipeline", "reach")},
+    }

@@ -13,7 +13,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 #: hrl's own utilities, with no project imports above envs: any layer of hrl may use them (envs and options may not).
 UTILITIES = ("hrl.errors", "hrl.atomic", "hrl.progress", "hrl.seeds", "hrl.dataclass_io", "hrl.runlock",
-             "hrl.torch_io", "hrl.assets", "hrl.provenance")
+             "hrl.torch_io", "hrl.assets", "hrl.provenance", "hrl.parallel")
 #: (module prefix, layer), most specific first.
 LAYERS: tuple[tuple[str, int], ...] = (
     ("envs", 0),

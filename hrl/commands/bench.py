@@ -3,6 +3,8 @@
   sim    robosuite env.step (reference), our fast env, the physics limit (raw mj_step), vector envs
   train  reference, our env, SAC updates/s, end-to-end SAC training steps/s for several
          update-frequency / thread / overlap variants (`hrl.bench.TRAIN_VARIANTS`)
+  eval   the fixed pipeline (`hrl run`) and the reach evaluation (`hrl eval-option`), in this process and
+         in one worker per core
 """
 
 from __future__ import annotations
@@ -17,17 +19,21 @@ HELP = "benchmark simulation or training speed as ratios to plain robosuite (sam
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("what", choices=("sim", "train"), help="which benchmark")
+    p.add_argument("what", choices=("sim", "train", "eval"), help="which benchmark")
     p.add_argument("--steps", type=int, default=None, help="control steps per measurement")
     p.add_argument("--variants", default=None, metavar="A,B",
                    help="train only: comma-separated training variants (default all; see hrl.bench.TRAIN_VARIANTS)")
+    p.add_argument("--episodes", type=int, default=40, help="eval only: episodes per measurement (default 40)")
+    p.add_argument("--workers", type=int, default=0, help="eval only: worker processes (default 0: one per core)")
     p.add_argument("--json", default=None, metavar="FILE", help="also write the figures as JSON")
 
 
 def main(args: argparse.Namespace) -> int:
-    from hrl.bench import bench_sim, bench_train
+    from hrl.bench import bench_eval, bench_sim, bench_train
 
-    if args.what == "sim":
+    if args.what == "eval":
+        res = bench_eval(args.episodes, workers=args.workers)
+    elif args.what == "sim":
         res = bench_sim(**({"steps": args.steps} if args.steps else {}))
     else:
         kw: dict = {"steps": args.steps} if args.steps else {}

@@ -35,8 +35,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="reach with --after-drop: the place policy that carries the object until the drop "
                         "(default: the scripted place)")
     p.add_argument("--object", default=None, help="fix the object (default: random per episode)")
-    p.add_argument("--num-envs", type=int, default=1, metavar="N",
-                   help="run the episodes in N worker processes (checkpoints only; same results as 1; default 1)")
+    p.add_argument("--num-envs", type=int, default=None, metavar="N",
+                   help="run the episodes in N worker processes, the same results as 1 (default: one per core for a "
+                        "checkpoint; 1, in this process, for the scripted controller or with --log-mcap)")
     p.add_argument("--json", default=None, metavar="FILE", help="also write the results as JSON")
     p.add_argument("--log-mcap", default=None, metavar="DIR", help="write each episode as DIR/ep_NNNNNN.mcap")
 
@@ -48,8 +49,13 @@ def main(args: argparse.Namespace) -> int:
     if args.checkpoint is None:
         raise UserError("--checkpoint is required (a ckpt_*.pt from `hrl train-option`, or 'scripted')")
     ck = None if args.checkpoint == "scripted" else args.checkpoint
+    num_envs = args.num_envs
+    if num_envs is None:
+        from hrl.parallel import default_workers
+
+        num_envs = default_workers() if ck is not None and not args.log_mcap else 1
     res = api.evaluate_option(args.option, ck, args.episodes, args.seed, reach_checkpoint=args.reach_checkpoint,
-                              object=args.object, log_mcap=args.log_mcap, num_envs=args.num_envs,
+                              object=args.object, log_mcap=args.log_mcap, num_envs=num_envs,
                               after_drop=args.after_drop, place_checkpoint=args.place_checkpoint)
     for k, v in res.items():
         if k in ("per_object", "provenance"):  # per object below; provenance in --json

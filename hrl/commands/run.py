@@ -9,12 +9,11 @@ from __future__ import annotations
 import argparse
 import json
 
+from hrl.api import MANAGERS  # the managers --manager takes
 from hrl.atomic import write_text_atomic
 
 NAME = "run"
 HELP = "run episodes with a manager (fixed, retry or learned) over the options; print and save success rates"
-#: The managers `--manager` takes (`hrl.api.MANAGERS`).
-MANAGERS = ("fixed", "retry", "learned")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -57,6 +56,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--perturb", action="append", default=None, metavar="KIND:P",
                    help="perturb each episode with probability P: drop:P (the object is dropped during place) or "
                         "miss:P (the reach stops short, so the grasp closes early); once per kind")
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="run the episodes in N processes, one torch thread each (default: one per core; 1: in this "
+                        "process). Each episode depends on its seed alone, so the results are the same for any N")
 
 
 def main(args: argparse.Namespace) -> int:
@@ -65,6 +67,7 @@ def main(args: argparse.Namespace) -> int:
     from hrl.defaults import shown
     from hrl.errors import UserError
     from hrl.metrics import format_table
+    from hrl.parallel import default_workers
     from hrl.perturb import parse_perturbs
 
     managers = [m.strip() for m in args.manager.split(",") if m.strip()]
@@ -79,9 +82,7 @@ def main(args: argparse.Namespace) -> int:
     api.check_capture(args.camera, args.log_mcap, args.video, args.fps)
     if args.manager_checkpoint is not None and "learned" not in managers:
         raise UserError("--manager-checkpoint is only used with --manager learned")
-    manager_ck = args.manager_checkpoint
-    if "learned" in managers and manager_ck is None:
-        manager_ck = api.shipped_manager_checkpoint(task)
+    manager_ck = args.manager_checkpoint or (api.shipped_manager_checkpoint(task) if "learned" in managers else None)
     perturbations = parse_perturbs(args.perturb)  # a bad value is a ValueError that names the valid forms
     reach_ck, place_ck, recovery_ck = api.resolve_options(args.reach_checkpoint, args.place_checkpoint,
                                                           args.reach_recovery_checkpoint, args.scripted)
@@ -94,7 +95,7 @@ def main(args: argparse.Namespace) -> int:
                          reach_recovery_checkpoint=args.reach_recovery_checkpoint,
                          manager_checkpoint=manager_ck if name == "learned" else None,
                          perturb=args.perturb or (), log_mcap=args.log_mcap, camera=args.camera, camera_size=size,
-                         video=args.video, fps=args.fps)
+                         video=args.video, fps=args.fps, workers=default_workers() if args.workers is None else args.workers)
                  for name in managers]
     print(format_table(summaries))
     if args.json:

@@ -43,7 +43,8 @@ class Budget:
     overrides: dict[str, dict[str, dict[str, Any]]] = field(default_factory=dict)
     """Per training stage ("reach", "place", "recovery"): {"train": {...}, "sac": {...}} over its recipe."""
     eval_envs: int = 2
-    """Worker processes of the reach evaluation."""
+    """Worker processes of the evaluations (Table 1's reach episodes, Table 2's and the learned rows' pick-and-place
+    episodes); every episode depends on its seed alone, so the tables are the same for any number."""
 
     @classmethod
     def from_file(cls, path: Optional[str]) -> "Budget":
@@ -152,7 +153,7 @@ class Plan:
              lambda: _table(t.table("table2_fixed"), lambda: api.run(
                  "pick_place", "fixed", b.episodes_fixed, table_seed(t.k, "table2_fixed"),
                  reach_checkpoint=str(t.reach_policy), place_checkpoint=str(t.place_policy),
-                 reach_recovery_checkpoint="none"))),
+                 reach_recovery_checkpoint="none", workers=b.eval_envs))),
         ]
 
     def shared_stages(self, s: Shared, t0: Trial) -> list[tuple[str, Path, Callable[[], int]]]:
@@ -194,7 +195,7 @@ class Plan:
                 "pick_place", "learned", b.episodes_learned, table_seed(t.k, name),
                 reach_checkpoint=str(t.reach_policy), reach_recovery_checkpoint=str(s.recovery_policy),
                 place_checkpoint=str(t.place_policy), manager_checkpoint=str(s.manager_checkpoint(b.manager_iterations)),
-                perturb=perturb))
+                perturb=perturb, workers=b.eval_envs))
 
         return [("learned_nominal", t.table("learned_nominal"), row("learned_nominal", ())),
                 ("learned_drop03", t.table("learned_drop03"), row("learned_drop03", ("drop:0.3",)))]
