@@ -469,6 +469,9 @@ class PickPlaceEnv(gym.Env):
         self._t = 0
         self._needs_reset = False
         self._mark_start()  # where the start-state producer left the hand
+        #: P_pick (3,), m, where the episode starts (after the start-state producer): a fixed reference for a
+        #: goal that must not move with the object, such as a lift's (docs/EXTENDING.md).
+        self.start_pick: np.ndarray = self.p_pick().copy()
         obs = self.observe()
         info = self._info(obs)
         #: The latest observation and info, for option runners that start mid-episode.

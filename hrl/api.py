@@ -57,8 +57,8 @@ def build_manager(name: str, task: Any, env: Any, options: Sequence[Any], manage
         return FixedOrderManager(task.order or env.unwrapped.objects, task.options), decision_limit("fixed", task)
     if name == "retry":
         return RetryManager(), decision_limit("retry", task)
-    if name == "fixed":
-        return FixedManager(), decision_limit("fixed", task)
+    if name == "fixed":  # the task's own option sequence (reach, grasp, place, release for pick_place)
+        return FixedManager(task.options), decision_limit("fixed", task)
     raise UserError(f"unknown manager {name!r}; choose one of {', '.join(MANAGERS)}")
 
 

@@ -32,9 +32,11 @@ def test_single_object_episodes_match_their_fingerprints():
 
 @pytest.fixture
 def toy():
+    import importlib
+
     import toy_option
 
-    yield toy_option
+    yield importlib.reload(toy_option)  # registered again after an earlier test's teardown
     from options.registry import unregister_option
 
     unregister_option("pause")
@@ -166,3 +168,28 @@ def test_gymnasium_ids_come_from_the_task_table_and_a_new_task_gets_one():
     finally:
         TASKS.pop("pick_place_short")
         gymnasium.registry.pop("hrl/PickPlaceShort-v0")
+
+
+def test_a_toy_task_from_one_module_is_listed_made_through_gymnasium_and_run_by_the_fixed_manager(toy):
+    """The task's own options run, in its order: the fixed manager reads `Task.options` (the toy pause first)."""
+    import gymnasium
+
+    import toy_task
+    from envs.tasks import TASKS
+    from hrl import api
+
+    try:
+        assert "pause_then_pick" in TASKS
+        env = gymnasium.make("hrl/PauseThenPick-v0", seed=3, object="can")
+        obs, info = env.reset(seed=3)
+        assert obs.shape == (52,) and info["object"] == "can"
+        env.close()
+        results: list = []
+        s = api.run("pause_then_pick", "fixed", episodes=1, seed=3, object="can", scripted=True, episode_results=results)
+        assert [r.option for r in results[0].options] == ["pause", "reach", "grasp", "place", "release"]
+        assert s["rates"]["paused"] == 1.0 and s["task"] == "pause_then_pick"
+        hits = subprocess.run(["git", "grep", "-l", "-e", "pause_then_pick", "-e", "PauseThenPick", "--", "hrl",
+                               "options", "envs"], cwd=ROOT, capture_output=True, text=True).stdout.split()
+        assert hits == [], hits
+    finally:
+        TASKS.pop(toy_task.TASK.name, None)

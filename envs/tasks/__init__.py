@@ -4,6 +4,12 @@ A `Task` names its objects, where its episodes start, its goal (and with it the 
 its termination, its success, its horizon and the option sequence a fixed manager runs. `envs.make(name)`
 looks the task up in `TASKS`; `register_task` adds one. The env's physics, observation (Eq. 9), action
 (Eq. 10-11) and reward terms (Eq. 12-18) are the same for every task.
+
+Task modules are discovered as option modules are: every module of this package registers its tasks when
+`envs.tasks` is first imported (`pick_place` holds robosuite's PickPlace family: pick_place, reach, place and
+the sorts), and so does every module an installed package names under the entry-point group "hrl.tasks"
+(`[project.entry-points."hrl.tasks"] mytask = "mypkg.mytask"`). A task in a new module here, or in a package of
+its own, reaches `envs.make`, `hrl run --task` and `gymnasium.make` with no other edit (docs/EXTENDING.md).
 """
 
 from __future__ import annotations
@@ -169,34 +175,26 @@ def get_task(name: str) -> Task:
                         "envs.register_task(Task(...)) in a module imported first (docs/EXTENDING.md)") from None
 
 
-#: The fixed manager's order in `sort`: the cereal first (the tallest box, the one most often knocked over by the
-#: hand reaching for a neighbour or carrying past it), then the milk; chosen on validation seeds 1000-1059
-#: (docs/EXPERIMENTS.md), over robosuite's order milk, bread, cereal, can.
-SORT_ORDER: tuple[str, ...] = ("cereal", "milk", "can", "bread")
+#: The entry-point group whose modules register tasks (`importlib.metadata.entry_points`).
+ENTRY_POINT_GROUP: str = "hrl.tasks"
 
 
-def sort_task(objects: tuple[str, ...] = ALL_OBJECTS) -> Task:
-    """robosuite's PickPlace with `objects` in the left bin at once; success: every one in its own bin."""
-    return Task(
-        name="sort" if objects == ALL_OBJECTS else "sort_" + "_".join(objects),
-        objects=tuple(objects), start="home", goal=goal_pick_then_place,
-        termination=lambda env, info: bool(info["all_placed"]), success=all_placed,
-        horizon=SORT_STEPS_PER_OBJECT * len(objects), options=("home", "reach", "grasp", "place", "release"),
-        manager_options=("pick_place",), order=tuple(o for o in SORT_ORDER if o in objects),
-        description=f"sort {', '.join(objects)} from the left bin each into its quarter of the right bin")
+def _discover() -> None:
+    """Import every module of this package (each registers its tasks), then the "hrl.tasks" entry points'."""
+    import importlib
+    import pkgutil
+    from importlib.metadata import entry_points
+
+    for m in sorted(pkgutil.iter_modules(__path__), key=lambda m: (m.name != "pick_place", m.name)):
+        importlib.import_module(f"{__name__}.{m.name}")
+    for ep in entry_points(group=ENTRY_POINT_GROUP):
+        try:
+            ep.load()
+        except Exception as exc:  # one broken plug-in must not take the built-in tasks with it
+            import warnings
+
+            warnings.warn(f"task module {ep.value!r} (entry point {ep.name!r} of {ENTRY_POINT_GROUP}) failed to "
+                          f"import: {exc}", stacklevel=2)
 
 
-register_task(Task("pick_place", None, "home", goal_pick_then_place, on_info("object_placed"), selected_placed,
-                   PICK_PLACE_HORIZON,
-                   description="reach, grasp, place and release one object; terminates when it is placed (in its "
-                               "quarter, out of the hand, at rest)"))
-register_task(Task("reach", None, "home", goal_pick, on_info("reach_eq20"), eq20, HORIZON,
-                   options=("reach",),
-                   description="reach the object's grasp point from home; terminates on Eq. 20"))
-register_task(Task("place", None, "held", goal_place, on_info("place_eq21"), eq21, HORIZON,
-                   options=("place",), gripper=HOLD_GRIPPER,
-                   description="carry the held object to its release point, gripper held closed; terminates on "
-                               "Eq. 21"))
-register_task(sort_task())
-register_task(sort_task(("can", "bread")))
-register_task(sort_task(("cereal", "milk")))
+_discover()

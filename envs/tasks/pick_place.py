@@ -1,0 +1,40 @@
+"""robosuite's PickPlace family as tasks: `pick_place` (the paper's whole task, one object per episode), its two
+trained options' tasks `reach` and `place`, and the sorts (every object of the task in the left bin at once)."""
+
+from __future__ import annotations
+
+from envs.tasks import (ALL_OBJECTS, HOLD_GRIPPER, PICK_PLACE_HORIZON, SORT_STEPS_PER_OBJECT, HORIZON, Task, all_placed,
+                        eq20, eq21, goal_pick, goal_pick_then_place, goal_place, on_info, register_task,
+                        selected_placed)
+
+#: The fixed manager's order in `sort`: the cereal first (the tallest box, the one most often knocked over by the
+#: hand reaching for a neighbour or carrying past it), then the milk; chosen on validation seeds 1000-1059
+#: (docs/EXPERIMENTS.md), over robosuite's order milk, bread, cereal, can.
+SORT_ORDER: tuple[str, ...] = ("cereal", "milk", "can", "bread")
+
+
+def sort_task(objects: tuple[str, ...] = ALL_OBJECTS) -> Task:
+    """robosuite's PickPlace with `objects` in the left bin at once; success: every one in its own bin."""
+    return Task(
+        name="sort" if objects == ALL_OBJECTS else "sort_" + "_".join(objects),
+        objects=tuple(objects), start="home", goal=goal_pick_then_place,
+        termination=lambda env, info: bool(info["all_placed"]), success=all_placed,
+        horizon=SORT_STEPS_PER_OBJECT * len(objects), options=("home", "reach", "grasp", "place", "release"),
+        manager_options=("pick_place",), order=tuple(o for o in SORT_ORDER if o in objects),
+        description=f"sort {', '.join(objects)} from the left bin each into its quarter of the right bin")
+
+
+register_task(Task("pick_place", None, "home", goal_pick_then_place, on_info("object_placed"), selected_placed,
+                   PICK_PLACE_HORIZON,
+                   description="reach, grasp, place and release one object; terminates when it is placed (in its "
+                               "quarter, out of the hand, at rest)"))
+register_task(Task("reach", None, "home", goal_pick, on_info("reach_eq20"), eq20, HORIZON,
+                   options=("reach",),
+                   description="reach the object's grasp point from home; terminates on Eq. 20"))
+register_task(Task("place", None, "held", goal_place, on_info("place_eq21"), eq21, HORIZON,
+                   options=("place",), gripper=HOLD_GRIPPER,
+                   description="carry the held object to its release point, gripper held closed; terminates on "
+                               "Eq. 21"))
+register_task(sort_task())
+register_task(sort_task(("can", "bread")))
+register_task(sort_task(("cereal", "milk")))
