@@ -374,6 +374,21 @@ class PickPlaceEnv(gym.Env):
         mujoco.mj_copyData(self.data, self.model, d)
         rs.robots[0].gripper["right"].current_action = grip.copy()
 
+    def load_flat_state(self, state: np.ndarray, object: Optional[str] = None) -> np.ndarray:
+        """Load robosuite's flattened MuJoCo state (time, qpos, qvel, as `sim.get_state().flatten()` gives it and
+        datasets store it) with `object` selected (a single-object task: the episode's object; default: as is), and
+        return the Eq. 9 observation (52,) of that state."""
+        if object is not None:
+            if self.task_spec.multi_object:
+                self.select(object)
+            else:
+                self.robosuite.object_id = objs.OBJECTS.index(object)
+                self._setup_object()
+        sim = self.robosuite.sim
+        sim.set_state_from_flattened(np.asarray(state, dtype=np.float64))
+        sim.forward()
+        return self.observe()
+
     def _info(self, obs: np.ndarray) -> dict[str, Any]:
         """The step info for observation `obs` of the current state; `object_held` is robosuite's grasp check
         on the selected object (among several objects, from the one check of every object)."""

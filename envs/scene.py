@@ -53,20 +53,10 @@ def controller_config(torque_scale: float = TORQUE_SCALE) -> dict[str, Any]:
     return cfg
 
 
-def make_pick_place(obj: str | None, seed: int | None, torque_scale: float = TORQUE_SCALE,
-                    all_objects: bool = False) -> Any:
-    """robosuite PickPlace with one object (or, with `all_objects`, all four: `single_object_mode=0`),
-    no rendering, soft resets.
-
-    Always single-object mode 2: robosuite's mode 1 draws the object from a Python `set`, whose
-    order depends on PYTHONHASHSEED, so the same seed gives different objects in different
-    processes. The env draws the object itself and sets `object_id` before each reset.
-    Horizon and done handling are ours (`ignore_done=True`): robosuite reports the horizon as a
-    termination, which we keep apart as truncation.
-    """
-    _quiet_robosuite()
-    import robosuite as suite
-
+def pick_place_kwargs(obj: str | None, seed: int | None, torque_scale: float = TORQUE_SCALE,
+                      all_objects: bool = False) -> dict[str, Any]:
+    """The keyword arguments of `robosuite.make("PickPlace", ...)` that `make_pick_place` uses (also what a
+    dataset's env_args records, so that robosuite alone can rebuild the scene: `hrl.datasets`)."""
     kwargs: dict[str, Any] = dict(
         robots="Panda",
         controller_configs=controller_config(torque_scale),
@@ -84,7 +74,24 @@ def make_pick_place(obj: str | None, seed: int | None, torque_scale: float = TOR
     else:
         kwargs["single_object_mode"] = 2
         kwargs["object_type"] = obj if obj is not None else "can"
-    env = suite.make("PickPlace", **kwargs)
+    return kwargs
+
+
+def make_pick_place(obj: str | None, seed: int | None, torque_scale: float = TORQUE_SCALE,
+                    all_objects: bool = False) -> Any:
+    """robosuite PickPlace with one object (or, with `all_objects`, all four: `single_object_mode=0`),
+    no rendering, soft resets.
+
+    Always single-object mode 2: robosuite's mode 1 draws the object from a Python `set`, whose
+    order depends on PYTHONHASHSEED, so the same seed gives different objects in different
+    processes. The env draws the object itself and sets `object_id` before each reset.
+    Horizon and done handling are ours (`ignore_done=True`): robosuite reports the horizon as a
+    termination, which we keep apart as truncation.
+    """
+    _quiet_robosuite()
+    import robosuite as suite
+
+    env = suite.make("PickPlace", **pick_place_kwargs(obj, seed, torque_scale, all_objects))
     _quiet_robosuite()
     return env
 

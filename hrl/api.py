@@ -86,6 +86,17 @@ def check_capture(camera: Optional[str], log_mcap: Optional[str], video: Optiona
         raise UserError(f"--fps must be in (0, 20] (the control rate is 20 Hz), got {fps}")
 
 
+def parse_size(text: str) -> tuple[int, int]:
+    """"WxH" -> (width, height); UserError unless both are even integers >= 16."""
+    try:
+        w, h = (int(x) for x in text.lower().split("x"))
+    except ValueError:
+        raise UserError(f"--camera-size must be WIDTHxHEIGHT, e.g. 320x240, got {text!r}") from None
+    if w < 16 or h < 16 or w % 2 or h % 2:
+        raise UserError(f"--camera-size {text}: width and height must be even and at least 16")
+    return w, h
+
+
 def shipped_manager_checkpoint(task: Any) -> str:
     """The shipped learned manager of `task` (hrl/assets); UserError naming what to pass where there is none."""
     from hrl.defaults import shipped_manager
@@ -118,6 +129,8 @@ class RunSpec:
     video: Optional[str]
     fps: float
     checkpoints: dict[str, str]
+    dataset: bool = False
+    """Record each episode (`hrl.datasets.record`): the session returns (result, record)."""
 
 
 class EpisodeSession:
@@ -144,6 +157,14 @@ class EpisodeSession:
         self.freq = float(getattr(self.env.unwrapped.robosuite, "control_freq", 20))
         self.every = steps_per_frame(spec.fps, self.freq)
         self.feed = CameraFeed(self.cam, self.every, self.freq) if self.cam is not None and spec.log_mcap else None
+        self.recorder = None
+        if spec.dataset:
+            from hrl.camera import Camera
+            from hrl.datasets.record import EpisodeRecorder
+
+            self.dataset_cam = (Camera(self.env.unwrapped.model, spec.camera, *spec.camera_size) if spec.camera
+                                else None)  # a frame every control step, apart from the MCAP and video frames
+            self.recorder = EpisodeRecorder(self.env, self.dataset_cam)
 
     def __call__(self, i: int) -> Any:
         from hrl.episode import run_episode
@@ -154,6 +175,9 @@ class EpisodeSession:
         clip = (EpisodeVideo(Path(spec.video) / spec.manager, i, env, self.cam, self.every, self.freq)
                 if spec.video and self.cam is not None else None)
         hooks = Hooks([] if clip is None else [clip])
+        if self.recorder is not None:
+            self.recorder.begin(s)
+            hooks.sinks.append(self.recorder)
         try:
             if spec.log_mcap:
                 meta = {"seed": s, "manager": spec.manager, "checkpoints": spec.checkpoints,
@@ -174,11 +198,12 @@ class EpisodeSession:
             raise
         if clip is not None:
             clip.close("placed" if res.object_placed else f"failed_{res.end_state or 'unknown'}")
-        return res
+        return res if self.recorder is None else (res, self.recorder.finish(res))
 
     def close(self) -> None:
-        if self.cam is not None:
-            self.cam.close()
+        for cam in (self.cam, getattr(self, "dataset_cam", None)):
+            if cam is not None:
+                cam.close()
         self.env.close()
 
 
@@ -187,7 +212,8 @@ def run(task: str = "pick_place", manager: str = "fixed", episodes: int = 20, se
         place_checkpoint: Optional[str] = None, reach_recovery_checkpoint: Optional[str] = None,
         manager_checkpoint: Optional[str] = None, perturb: Sequence[str] = (), log_mcap: Optional[str] = None,
         camera: Optional[str] = None, camera_size: tuple[int, int] = (320, 240), video: Optional[str] = None,
-        fps: float = 10.0, workers: int = 1, episode_results: Optional[list] = None) -> dict[str, Any]:
+        fps: float = 10.0, workers: int = 1, episode_results: Optional[list] = None, dataset: Optional[str] = None,
+        dataset_format: str = "robomimic", dataset_only: Optional[str] = None, append: bool = False) -> dict[str, Any]:
     """Episodes seed, seed+1, ... of `task` with `manager` over the task's options; returns the summary that
     `hrl run --json` writes (`hrl.metrics.summarize`: rates overall and per object, end states, failures with their
     seeds, the options used). Checkpoints default to the shipped ones; the same seeds give the same episodes for
@@ -196,7 +222,9 @@ def run(task: str = "pick_place", manager: str = "fixed", episodes: int = 20, se
     log_mcap: write each episode to DIR/<manager>/ep_NNNNNN.mcap. camera: add that MuJoCo camera's frames to the
     MCAP logs (with log_mcap) or record video (with video: DIR/<manager>/..., camera defaults to frontview).
     workers: run the episodes in that many processes (`hrl.parallel`; 1: in this one), with the same results.
-    episode_results: a list that gets each episode's `hrl.episode.EpisodeResult`, in seed order."""
+    episode_results: a list that gets each episode's `hrl.episode.EpisodeResult`, in seed order.
+    dataset: record every episode into that folder as a `dataset_format` dataset (`hrl.datasets`: robomimic HDF5),
+    written as each finishes; dataset_only "placed" keeps the placed ones only; append adds to an existing one."""
     from envs.tasks import get_task
     from hrl.defaults import shown, task_options
     from hrl.metrics import summarize
@@ -229,30 +257,45 @@ def run(task: str = "pick_place", manager: str = "fixed", episodes: int = 20, se
         checkpoints["reach_recovery"] = digest["reach_recovery"]
     if manager == "learned":
         checkpoints["manager"] = digest["manager"]
+    writer = None
+    if dataset is not None:
+        from hrl.datasets import open_writer
+
+        writer = open_writer(dataset, dataset_format, dataset_only, append, spec, object, manager, checkpoints, origin)
     rs = RunSpec(spec.name, manager, seed, object, reach_ck, place_ck, recovery_ck, manager_checkpoint,
-                 tuple(str(p) for p in perturbations), log_mcap, camera, tuple(camera_size), video, fps, checkpoints)
+                 tuple(str(p) for p in perturbations), log_mcap, camera, tuple(camera_size), video, fps, checkpoints,
+                 dataset=writer is not None)
     n = min(workers, episodes)
     t0 = time.perf_counter()
     with progress(total=episodes, desc=f"run --manager {manager}" + (f" x{n}" if n > 1 else ""), unit="ep") as bar:
         placed = [0, 0]
 
         def tick(i: int, res: Any) -> None:
+            if writer is not None:
+                res, record = res
+                writer.add(i, res, record)  # in seed order, whatever order the workers finish in
             placed[0] += bool(res.object_placed)
             placed[1] += 1
             bar.set_postfix(placed=f"{placed[0] / placed[1]:.0%}")
             bar.update(1)
 
-        if n > 1:
-            results = map_in_workers(functools.partial(EpisodeSession, rs), episodes, n, on_result=tick)
-        else:
-            session = EpisodeSession(rs)
-            try:
-                results = []
-                for i in range(episodes):
-                    results.append(session(i))
-                    tick(i, results[-1])
-            finally:
-                session.close()
+        try:
+            if n > 1:
+                results = map_in_workers(functools.partial(EpisodeSession, rs), episodes, n, on_result=tick)
+            else:
+                session = EpisodeSession(rs)
+                try:
+                    results = []
+                    for i in range(episodes):
+                        results.append(session(i))
+                        tick(i, results[-1])
+                finally:
+                    session.close()
+        finally:
+            if writer is not None:
+                writer.close()  # every finished episode stays, even after an error or Ctrl-C
+    if writer is not None:
+        results = [r[0] for r in results]
     if episode_results is not None:
         episode_results.extend(results)
     summary = summarize(manager, seed, results, time.perf_counter() - t0)
@@ -264,6 +307,8 @@ def run(task: str = "pick_place", manager: str = "fixed", episodes: int = 20, se
     summary["provenance"] = origin
     if n > 1:
         summary["workers"] = n
+    if writer is not None:
+        summary["dataset"] = writer.summary()
     return summary
 
 

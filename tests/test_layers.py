@@ -20,6 +20,7 @@ LAYERS: tuple[tuple[str, int], ...] = (
     ("options", 1),
     ("hrl.managers", 2),
     ("hrl.episode", 3), ("hrl.perturb", 3), ("hrl.metrics", 3), ("hrl.mcaplog", 3), ("hrl.camera", 3),
+    ("hrl.datasets", 3),
     ("hrl.train", 4), ("hrl.sac", 4), ("hrl.recipes", 4), ("hrl.defaults", 4), ("hrl.stack", 4),
     ("hrl.reproduce", 4), ("hrl.bench", 4), ("hrl.api", 4),
     ("hrl.commands", 5), ("hrl.cli", 5), ("hrl", 4),

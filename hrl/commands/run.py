@@ -56,6 +56,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--perturb", action="append", default=None, metavar="KIND:P",
                    help="perturb each episode with probability P: drop:P (the object is dropped during place) or "
                         "miss:P (the reach stops short, so the grasp closes early); once per kind")
+    p.add_argument("--dataset", default=None, metavar="DIR",
+                   help="record every episode into DIR for imitation learning (DIR/dataset.hdf5, DIR/<manager>/ with several "
+                        "managers; robomimic's layout: "
+                        "states, actions, rewards, dones, Eq. 9 obs, option labels and spans; replayable in robosuite)")
+    p.add_argument("--format", default="robomimic", help="with --dataset: the dataset format (robomimic)")
+    p.add_argument("--dataset-only", default=None, choices=("placed",),
+                   help="with --dataset: keep only the episodes placed by the strict criterion")
+    p.add_argument("--append", action="store_true", help="with --dataset: add to the dataset already in DIR")
     p.add_argument("--workers", type=int, default=None, metavar="N",
                    help="run the episodes in N processes, one torch thread each (default: one per core; 1: in this "
                         "process). Each episode depends on its seed alone, so the results are the same for any N")
@@ -78,7 +86,7 @@ def main(args: argparse.Namespace) -> int:
     task = get_task(args.task)
     for m in managers:  # every check before the first episode runs
         api.check_run(task, m, args.episodes, args.seed, args.object, args.perturb or ())
-    size = parse_size(args.camera_size)
+    size = api.parse_size(args.camera_size)
     api.check_capture(args.camera, args.log_mcap, args.video, args.fps)
     if args.manager_checkpoint is not None and "learned" not in managers:
         raise UserError("--manager-checkpoint is only used with --manager learned")
@@ -95,7 +103,10 @@ def main(args: argparse.Namespace) -> int:
                          reach_recovery_checkpoint=args.reach_recovery_checkpoint,
                          manager_checkpoint=manager_ck if name == "learned" else None,
                          perturb=args.perturb or (), log_mcap=args.log_mcap, camera=args.camera, camera_size=size,
-                         video=args.video, fps=args.fps, workers=default_workers() if args.workers is None else args.workers)
+                         video=args.video, fps=args.fps, workers=default_workers() if args.workers is None else args.workers,
+                         dataset=args.dataset and (args.dataset if len(managers) == 1 else f"{args.dataset}/{name}"),
+                         dataset_format=args.format, dataset_only=args.dataset_only,
+                         append=args.append)
                  for name in managers]
     print(format_table(summaries))
     if args.json:
@@ -104,15 +115,3 @@ def main(args: argparse.Namespace) -> int:
         print(f"wrote {args.json}")
     return 0
 
-
-def parse_size(text: str) -> tuple[int, int]:
-    """"WxH" -> (width, height); UserError unless both are even integers >= 16."""
-    from hrl.errors import UserError
-
-    try:
-        w, h = (int(x) for x in text.lower().split("x"))
-    except ValueError:
-        raise UserError(f"--camera-size must be WIDTHxHEIGHT, e.g. 320x240, got {text!r}") from None
-    if w < 16 or h < 16 or w % 2 or h % 2:
-        raise UserError(f"--camera-size {text}: width and height must be even and at least 16")
-    return w, h
