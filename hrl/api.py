@@ -389,9 +389,12 @@ def train_manager(task: str = "pick_place", *, run_dir: Optional[str] = None, it
                   perturb: Sequence[str] = (), reach_checkpoint: Optional[Path] = None,
                   place_checkpoint: Optional[Path] = None, reach_recovery_checkpoint: Optional[Path] = None,
                   max_decisions: Optional[int] = None, step_cost: Optional[float] = None,
-                  mask_invalid: bool = True) -> Any:
+                  mask_invalid: bool = True, eval_every: int = 5, eval_episodes: int = 20, patience: int = 6,
+                  entropy_floor: float = 0.0) -> Any:
     """PPO (rsl-rl) training of the learned manager over `task`'s options (`hrl.train.manager_ppo`); the option
-    checkpoints as given (None: scripted). Returns its `TrainResult`."""
+    checkpoints as given (None: scripted). A greedy validation evaluation every `eval_every` iterations keeps the
+    best as best.pt and stops after `patience` without a new best (`hrl.train.manager_eval`). Returns its
+    `TrainResult`."""
     from envs.tasks import get_task
     from hrl.managers.base import training_decision_limit
     from hrl.managers.option_env import ManagerEnvConfig
@@ -418,6 +421,7 @@ def train_manager(task: str = "pick_place", *, run_dir: Optional[str] = None, it
         place_checkpoint=None if place_checkpoint is None else str(place_checkpoint),
         reach_recovery_checkpoint=None if reach_recovery_checkpoint is None else str(reach_recovery_checkpoint),
         env=ManagerEnvConfig(max_decisions=max_decisions, mask_invalid=mask_invalid, step_cost=step_cost),
-        num_mini_batches=min(4, num_envs * steps_per_env),
+        num_mini_batches=min(4, num_envs * steps_per_env), eval_every=eval_every, eval_episodes=eval_episodes,
+        patience=patience, entropy_floor=entropy_floor,
     )
     return ppo(cfg)

@@ -17,7 +17,9 @@ TRIAL_STRIDE: int = 1_000_000
 TABLE_OFFSETS: dict[str, int] = {"table1_reach": 0, "table2_fixed": 100_000, "learned_nominal": 100_000,
                                  "learned_drop03": 200_000}
 #: The validation seeds for choosing what ships (first reset seed of each set, as the commands take them).
-VALIDATION: dict[str, int] = {"reach": 0, "pipeline": 20_000, "pipeline_drop": 10_000}
+VALIDATION: dict[str, int] = {"reach": 0, "pipeline": 20_000, "pipeline_drop": 10_000, "manager_eval": 40_000_000}
+"""manager_eval: the learned manager's evaluations during its training (`hrl train-manager`: best.pt, the early stop),
+far above its training episodes' seeds (seed + copy + num_envs * episode)."""
 
 
 #: Test seeds of the multi-object tables (issue 17), above every trial's block: the fixed and learned rows of a

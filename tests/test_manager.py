@@ -333,3 +333,76 @@ def test_retry_manager_recovers_a_dropped_can_in_a_real_episode(pick_can):
     names = [r.option for r in res.options]
     assert names[:3] == ["reach", "grasp", "place"] and res.dropped, res.timeline()
     assert len(names) > 3, res.timeline()  # it did not stop at the failed place
+
+
+# ------------------------------------------------------------------------- training that does not collapse
+def test_categorical_kl_against_a_hand_computed_value():
+    d = CategoricalDistribution(1, num_options=2)
+    d.update(torch.log(torch.tensor([[0.5, 0.5]])))
+    old = d.params
+    d.update(torch.log(torch.tensor([[0.9, 0.1]])))
+    # 0.5 ln(0.5/0.9) + 0.5 ln(0.5/0.1) = 0.5 (-0.5877867) + 0.5 (1.6094379)
+    torch.testing.assert_close(d.kl_divergence(old, d.params), torch.tensor([0.5108256]))
+
+
+def _tiny(tmp_path, **kw):
+    base = dict(iterations=2, num_envs=2, num_steps_per_env=8, hidden_dims=(16,), run_dir=str(tmp_path),
+                env=ManagerEnvConfig(mask_invalid=False, max_decisions=8), num_learning_epochs=1, num_mini_batches=2,
+                learning_rate=1e-3, eval_every=0, progress=False)
+    return TrainManagerConfig(**dict(base, **kw))
+
+
+def _saved_lr_and_adam_step(path):
+    opt = torch.load(path, weights_only=True)["optimizer_state_dict"]
+    return opt["param_groups"][0]["lr"], int(next(iter(opt["state"].values()))["step"])
+
+
+def test_the_adaptive_schedule_follows_the_kl_and_resume_keeps_it(tmp_path):
+    """rsl-rl's adaptive schedule divides the learning rate by 1.5 when a mini-batch's KL from the rollout policy is
+    above twice the target and multiplies it by 1.5 below half of it; two mini-batches per iteration here, so two
+    Adam steps. A resumed run goes on from the rate and the Adam state it had reached: after four iterations under a
+    tiny target the rate is at most 1e-3 / 1.5^4, and one more iteration keeps lowering it (restarted, it would be at
+    least 1e-3 / 1.5^2 after one iteration, and Adam at step 2)."""
+    high = train_manager(_tiny(tmp_path / "high", desired_kl=1e-9, iterations=4), make_copy=fake_copy)
+    lr, step = _saved_lr_and_adam_step(high.checkpoint)
+    assert step == 8 and lr <= 1e-3 / 1.5 ** 4 + 1e-12
+    low = train_manager(_tiny(tmp_path / "low", desired_kl=10.0), make_copy=fake_copy)
+    assert _saved_lr_and_adam_step(low.checkpoint)[0] >= 1e-3 * 1.5 ** 2 - 1e-12
+    again = train_manager(_tiny(tmp_path / "high", desired_kl=1e-9, iterations=1, resume=True), make_copy=fake_copy)
+    lr2, step2 = _saved_lr_and_adam_step(again.checkpoint)
+    assert step2 == 10 and lr2 <= lr / 1.5 + 1e-12
+
+
+def test_validation_keeps_the_best_checkpoint_and_stops_early(tmp_path):
+    """Every iteration's greedy evaluation (3 validation episodes): best.pt is the checkpoint that scored best.json's
+    rate (re-measured here from the file), Eval/placed is in TensorBoard, and a run whose evaluation does not beat
+    its best (patience 1) stops before its 30 iterations."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    cfg = _tiny(tmp_path, iterations=30, eval_every=1, eval_episodes=3, eval_seed=100, patience=1)
+    res = train_manager(cfg, make_copy=fake_copy)
+    assert res.stopped_early and res.iterations < 30
+    best = json.loads((tmp_path / "best.json").read_text())
+    assert best == res.best and best["since"] == 1 and len(best["history"]) == res.iterations
+    assert max(r for _, r in best["history"]) == best["placed"]
+    m = LearnedManager(tmp_path / "best.pt")
+    env, options = fake_copy(2)
+    again = [run_episode(env, m, options, seed=100 + e, max_decisions=8).object_placed for e in range(3)]
+    assert np.mean(again) == pytest.approx(best["placed"])
+    assert latest_checkpoint(tmp_path) == res.checkpoint == tmp_path / f"model_{res.iterations - 1}.pt"
+    acc = EventAccumulator(str(tmp_path))
+    acc.Reload()
+    assert len(acc.Scalars("Eval/placed")) == res.iterations
+
+
+def test_the_entropy_floor_raises_the_coefficient_while_the_entropy_is_below_it(tmp_path):
+    from hrl.train.manager_eval import ENTROPY_MAX_FACTOR
+
+    res = train_manager(_tiny(tmp_path, iterations=3, entropy_floor=100.0), make_copy=fake_copy)  # always below
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    acc = EventAccumulator(str(res.run_dir))
+    acc.Reload()
+    coefs = [e.value for e in acc.Scalars("Train/entropy_coef")]
+    assert coefs == pytest.approx([0.015, 0.0225, 0.03375])
+    assert ENTROPY_MAX_FACTOR * 0.01 >= max(coefs)

@@ -53,6 +53,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "may be chosen and fail at once with a small penalty")
     p.add_argument("--perturb", action="append", default=None, metavar="KIND:P",
                    help="train under a perturbation: drop:P or miss:P (P in [0, 1]); may be given once per kind")
+    p.add_argument("--eval-every", type=int, default=5, metavar="N",
+                   help="greedy validation evaluation every N iterations, kept as best.pt when it is the best so far "
+                        "(Eval/placed in TensorBoard; 0: none; default 5)")
+    p.add_argument("--eval-episodes", type=int, default=20, help="episodes per evaluation (validation seeds; default 20)")
+    p.add_argument("--patience", type=int, default=6,
+                   help="stop after this many evaluations without a new best (0: never; default 6)")
+    p.add_argument("--entropy-floor", type=float, default=0.0, metavar="NATS",
+                   help="raise the entropy coefficient while the policy's mean entropy is below this (default 0: off)")
 
 
 def main(args: argparse.Namespace) -> int:
@@ -70,11 +78,15 @@ def main(args: argparse.Namespace) -> int:
                             steps_per_env=args.steps_per_env, seed=args.seed, resume=args.resume, object=args.object,
                             perturb=args.perturb or (), reach_checkpoint=reach_ck, place_checkpoint=place_ck,
                             reach_recovery_checkpoint=recovery_ck, max_decisions=args.max_decisions,
-                            step_cost=args.step_cost, mask_invalid=args.mask_invalid)
+                            step_cost=args.step_cost, mask_invalid=args.mask_invalid, eval_every=args.eval_every,
+                            eval_episodes=args.eval_episodes, patience=args.patience, entropy_floor=args.entropy_floor)
     placed = "n/a (no episode finished)" if math.isnan(res.placed_rate) else f"{res.placed_rate:.0%}"
     print(f"trained {res.iterations} iterations in {res.run_dir} ({res.wall_s:.0f} s this call, {res.episodes} episodes)")
     print(f"training episodes placed (last 100, stochastic policy): {placed}")
-    print(f"checkpoint: {res.checkpoint}")
+    print(f"checkpoint: {res.checkpoint}" + (" (stopped early: no new best)" if res.stopped_early else ""))
+    if res.best is not None:
+        print(f"best:       {res.run_dir / 'best.pt'} (validation placed {res.best['placed']:.0%} of "
+              f"{res.best['episodes']} greedy episodes, iteration {res.best['iteration'] + 1})")
     same = " ".join(
         [f"--reach-checkpoint {reach_ck}" if reach_ck else "",
          f"--reach-recovery-checkpoint {args.reach_recovery_checkpoint}" if args.reach_recovery_checkpoint else "",

@@ -179,7 +179,8 @@ class Plan:
                               steps_per_env=b.manager_steps_per_env, seed=0, perturb=("drop:0.3",),
                               reach_checkpoint=t0.reach_policy, reach_recovery_checkpoint=s.recovery_policy,
                               place_checkpoint=t0.place_policy, resume=done is not None,
-                              iterations=b.manager_iterations if done is None else max(1, b.manager_iterations - it))
+                              iterations=b.manager_iterations if done is None else max(1, b.manager_iterations - it),
+                              eval_every=0, patience=0)  # the fixed iteration count the trials' manager has had
             return 0
 
         return [("recovery", s.recovery_policy, recovery),

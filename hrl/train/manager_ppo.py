@@ -6,11 +6,17 @@
 - `model_<iteration>.pt`: checkpoints (rsl-rl's format; saved atomically), with the manager's metadata under
   `infos["manager"]` (option names, observation size, masking, network), so `hrl.managers.learned.LearnedManager`
   needs nothing else;
+- `best.pt` and `best.json`: the checkpoint with the best deterministic validation rate so far (every
+  `eval_every` iterations, `eval_episodes` greedy episodes on the validation seeds `eval_seed`..; `Eval/placed` in
+  TensorBoard), and its iteration and rate; training stops once `patience` evaluations in a row have not beaten it;
 - `config.json`: the resolved config (ours and the rsl-rl dict handed to the runner);
 - TensorBoard event files (rsl-rl's writer: `Loss/*`, `Train/*`, `Manager/placed`, ...), `rsl_rl.log` (what the
   runner prints) and `git/` (rsl-rl's record of the code state).
 
-`cfg.resume` continues from the newest checkpoint in `cfg.run_dir` for `cfg.iterations` more iterations. It lives
+`cfg.resume` continues from the newest checkpoint in `cfg.run_dir` for `cfg.iterations` more iterations, with the
+learning rate the adaptive schedule had reached and the optimiser's state (both in the checkpoint), and the best so
+far from `best.json`. `entropy_floor` > 0 raises the entropy coefficient while the policy's mean entropy is below
+it (x1.5 per iteration, up to 10x `entropy_coef`) and lowers it back once above. It lives
 with the other training code (rsl-rl keeps runners apart from the modules they train): the manager itself, in
 `hrl/managers/`, needs none of it.
 """
@@ -32,6 +38,7 @@ import torch
 
 from hrl.atomic import write_atomic, write_text_atomic
 from hrl.errors import CheckpointError, RunFolderError, UserError
+from hrl.seeds import VALIDATION
 from hrl.torch_io import describe_error
 from hrl.managers.option_env import POLICY_KEY, ManagerEnv, ManagerEnvConfig, OptionVecEnv
 from options.base import Option
@@ -89,6 +96,15 @@ class TrainManagerConfig:
     max_grad_norm: float = 1.0
     save_interval: int = 10
     """Checkpoint every this many iterations (and after the last)."""
+    eval_every: int = 5
+    """Deterministic validation evaluation every this many iterations (0: none, and no best.pt)."""
+    eval_episodes: int = 20
+    """Greedy episodes per evaluation, on seeds eval_seed, eval_seed + 1, ... (the same every time)."""
+    eval_seed: int = VALIDATION["manager_eval"]
+    patience: int = 6
+    """Stop after this many evaluations in a row without a new best (0: never stop early)."""
+    entropy_floor: float = 0.0
+    """Mean policy entropy (nats) below which the entropy coefficient is raised (0: a fixed coefficient)."""
     device: str = "cpu"
     progress: bool = True
     """Show a progress bar on a terminal (a line every tenth of the run otherwise)."""
@@ -103,6 +119,8 @@ class TrainManagerConfig:
             raise UserError(f"num_envs must be at least 1, got {self.num_envs}")
         if self.num_steps_per_env < 1:
             raise UserError(f"num_steps_per_env must be at least 1, got {self.num_steps_per_env}")
+        if self.eval_every < 0 or self.eval_episodes < 1 or self.patience < 0 or self.entropy_floor < 0:
+            raise UserError("eval_every and patience must be >= 0, eval_episodes >= 1, entropy_floor >= 0")
         if self.num_envs * self.num_steps_per_env < self.num_mini_batches:
             raise UserError(
                 f"num_envs * num_steps_per_env ({self.num_envs * self.num_steps_per_env}) must be at least "
@@ -121,6 +139,8 @@ class TrainResult:
     placed_rate: float  # over the last (up to) 100 of them, under the stochastic training policy; NaN if none
     mean_reward: float  # mean manager return over the same episodes; NaN if none
     wall_s: float
+    best: Optional[dict[str, Any]] = None  # best.json: the best evaluation's iteration, rate and checkpoint
+    stopped_early: bool = False  # `patience` evaluations without a new best ended the run
 
 
 def rsl_rl_config(cfg: TrainManagerConfig, num_options: int) -> dict[str, Any]:
@@ -213,6 +233,7 @@ class _ManagerLogger(Logger):
         self.episodes = 0
 
     def log(self, it: int, *args: Any, **kw: Any) -> None:
+        self.last_loss = dict(kw.get("loss_dict") or {})
         for e in self.ep_extras:
             if "Manager/placed" in e:
                 vals = torch.as_tensor(e["Manager/placed"]).reshape(-1).tolist()
@@ -328,10 +349,16 @@ def _train_manager(cfg: TrainManagerConfig, make_copy: Optional[CopyFactory],
         every = max(1, cfg.iterations // 10)
 
         done = 0
+        from hrl.train.manager_eval import EarlyStop, Validation, entropy_floor
+
+        validation = Validation(cfg, make_copy, run_dir) if cfg.eval_every > 0 else None
 
         def report(it: int, s: dict[str, float]) -> None:
             nonlocal done
             done += 1
+            entropy_floor(runner, cfg, it)
+            if validation is not None:
+                validation(it, runner)  # EarlyStop ends the run
             bar.update(1)
             placed = "n/a" if np.isnan(s["placed"]) else f"{s['placed']:.0%}"
             bar.set_postfix(placed=placed, reward=f"{s['reward']:.3f}")
@@ -359,6 +386,10 @@ def _train_manager(cfg: TrainManagerConfig, make_copy: Optional[CopyFactory],
             }, indent=2, default=str))
             try:
                 runner.learn(cfg.iterations)
+            except EarlyStop as stop:
+                print(f"train-manager: stopped early after iteration {runner.current_learning_iteration + 1}: {stop}",
+                      file=sys.stderr)
+                runner.save(str(run_dir / f"model_{runner.current_learning_iteration}.pt"))
             finally:
                 bar.close()
                 if runner.logger.writer is not None:  # rsl-rl stops only its own LogWriters
@@ -367,4 +398,6 @@ def _train_manager(cfg: TrainManagerConfig, make_copy: Optional[CopyFactory],
     newest = latest_checkpoint(run_dir)
     assert newest is not None, "rsl-rl saves a checkpoint after the last iteration"
     return TrainResult(run_dir, newest, runner.current_learning_iteration + 1, int(stats["episodes"]),
-                       stats["placed"], stats["reward"], time.perf_counter() - t0)
+                       stats["placed"], stats["reward"], time.perf_counter() - t0,
+                       best=None if validation is None else validation.best,
+                       stopped_early=validation is not None and validation.stopped)
