@@ -186,7 +186,7 @@ class EpisodeSession:
                                    camera=self.feed) as log:
                     hooks.sinks.insert(0, log)
                     res = run_episode(env, self.manager, self.options, seed=s, max_decisions=self.max_decisions,
-                                      on_step=hooks.on_step, on_option=hooks.on_option)
+                                      on_step=hooks.on_step, on_option=hooks.on_option, on_part=hooks.on_part)
                     log.close(episode_outcome(res))
             else:
                 res = run_episode(env, self.manager, self.options, seed=s, max_decisions=self.max_decisions,
@@ -334,6 +334,11 @@ class Hooks:
     def on_option(self, *a: Any) -> None:
         for s in self.sinks:
             s.on_option(*a)
+
+    def on_part(self, *a: Any) -> None:
+        for s in self.sinks:
+            if hasattr(s, "on_part"):  # the MCAP logger shows a compound option's parts
+                s.on_part(*a)
 
 
 def evaluate_option(option: str, checkpoint: Optional[str], episodes: int, seed: int, *,

@@ -14,6 +14,9 @@ from options.runner import OptionResult, StepHook, run_option
 
 #: Called when an option starts (option, step index in the episode) and ends (result, step index).
 OptionHook = Callable[[str, Any, int], None]
+#: Called when a part of a compound option (`options.sequence.SequenceOption`: pick_place's home, reach, grasp, ...)
+#: starts ("start", part, None, step index) and ends ("end", part, reason, step index), as it runs.
+PartHook = Callable[[str, str, Optional[str], int], None]
 
 
 @dataclass
@@ -61,6 +64,18 @@ class EpisodeResult:
                 + (" [" + " ".join(f"{p.option}:{p.reason.value}:{p.steps}" for p in r.parts) + "]" if r.parts else "")
                 for r in self.options]
 
+    def part_timeline(self) -> list[tuple[str, int, int, str]]:
+        """(option/part, first step, last step, reason) per part of each compound option, from its trace (the parts
+        that could not start are not there): "pick_place@cereal/reach", ..."""
+        out, t = [], 0
+        for r in self.options:
+            u = t
+            for p in r.parts:
+                out.append((f"{_shown(r)}/{p.option}", u + 1, u + p.steps, p.reason.value))
+                u += p.steps
+            t += r.steps
+        return out
+
     def timeline(self) -> list[tuple[str, int, int, str]]:
         """(option, first step, last step, reason) per option run."""
         out, t = [], 0
@@ -82,6 +97,7 @@ def run_episode(
     on_step: Optional[StepHook] = None,
     on_option: Optional[OptionHook] = None,
     max_decisions: int = 16,
+    on_part: Optional[PartHook] = None,
 ) -> EpisodeResult:
     """Reset `env` (a pick_place or multi-object task) with `seed` and let `manager` run `options` until it stops."""
     obs, info = env.reset(seed=seed)
@@ -110,7 +126,11 @@ def run_episode(
         if on_option is not None:
             on_option("start", k if obj is None else f"{name}@{obj}", res.steps)
 
-        r = run_option(env, opt, obs, info, on_step=None if on_step is None else _offset(on_step, res.steps))
+        hook = None if on_step is None else _offset(on_step, res.steps)
+        parts = _PartWatch(opt, on_part, res.steps, hook) if on_part is not None and hasattr(opt, "parts") else None
+        r = run_option(env, opt, obs, info, on_step=hook if parts is None else parts)
+        if parts is not None:
+            parts.finish(r)
         r.object = obj
         res.options.append(r)
         res.steps += r.steps
@@ -155,6 +175,36 @@ def _finish(res: EpisodeResult, base: Any, objects: tuple[str, ...], multi: bool
         res.unplaced_because = sorted({f"{o}:{w}" for o, p in parts.items() if not p.placed for w in p.why_not()})
     else:
         res.unplaced_because = parts[objects[0]].why_not()
+
+
+class _PartWatch:
+    """A step hook that reports a compound option's parts to `on_part` as they take over (its `current` part acted
+    on each step), then calls `inner`; `finish` ends the last part with the reason its trace gives."""
+
+    def __init__(self, opt: Any, on_part: PartHook, t0: int, inner: Optional[StepHook]) -> None:
+        self.opt, self.on_part, self.t0, self.inner = opt, on_part, t0, inner
+        self.part: Optional[str] = None
+        self.ended = 0  # trace entries already reported
+
+    def _end(self, step: int, fallback: Optional[str]) -> None:
+        trace = self.opt.trace
+        reason = trace[self.ended][1] if len(trace) > self.ended else fallback
+        self.ended = min(self.ended + 1, len(trace))
+        self.on_part("end", self.part, reason, step)
+
+    def __call__(self, i: int, a: np.ndarray, o: np.ndarray, rew: float, inf: Any) -> None:
+        name = self.opt.current.name
+        if name != self.part:  # the part before it has ended (its trace entry says how)
+            if self.part is not None:
+                self._end(self.t0 + i - 1, None)
+            self.part = name
+            self.on_part("start", name, None, self.t0 + i - 1)
+        if self.inner is not None:
+            self.inner(i, a, o, rew, inf)
+
+    def finish(self, r: OptionResult) -> None:
+        if self.part is not None:
+            self._end(self.t0 + r.steps, r.reason.value)
 
 
 def _offset(on_step: StepHook, t0: int) -> StepHook:

@@ -388,3 +388,39 @@ def test_a_compound_option_s_parts_report_their_flags():
     _tally(res, r)
     assert res.flags["reach_eq20"] and res.flags["grasp"] and not res.flags["place_eq21"]
     assert res.option_sequence() == ["pick_place:failed:1 [home:success:1 reach:success:2 grasp:success:1 place:timeout:1]"]
+
+
+def test_the_compound_options_parts_are_in_the_mcap_timeline(sort_env, tmp_path):
+    """pick_place's parts, as the runner reports them live, are /hrl/option part events; read back with the MCAP
+    reader they give the same spans as the option's own trace (the outcome's part_timeline), inside their option's
+    span, and every step message names the part that acted."""
+    import json
+
+    from mcap.reader import make_reader
+
+    from hrl.defaults import task_options
+    from hrl.episode import run_episode
+    from hrl.managers.fixed import FixedOrderManager
+    from hrl.mcaplog import EpisodeLogger, episode_outcome, read_report
+
+    env = sort_env
+    options = task_options(env.task_spec, None, None, None, learned=True)  # scripted parts
+    path = tmp_path / "ep.mcap"
+    with EpisodeLogger(path, env, {"seed": 5}) as log:
+        res = run_episode(env, FixedOrderManager(("cereal", "milk"), ("pick_place",), passes=1), options, seed=5,
+                          on_step=log.on_step, on_option=log.on_option, on_part=log.on_part)
+        log.close(episode_outcome(res))
+    rep = read_report(path)
+    parts = res.part_timeline()
+    assert [p[0] for p in parts][:4] == ["pick_place@cereal/reach", "pick_place@cereal/grasp",
+                                          "pick_place@cereal/place", "pick_place@cereal/release"]
+    assert rep.part_timeline() == parts == [tuple(p) for p in rep.episode()["outcome.part_timeline"]]
+    assert rep.timeline() == res.timeline()
+    for name, first, last, _ in rep.timeline():
+        inside = [p for p in parts if p[0].startswith(name + "/")]
+        assert inside and inside[0][1] == first and inside[-1][2] == last
+        assert all(a[2] + 1 == b[1] for a, b in zip(inside, inside[1:]))  # back to back
+    with open(path, "rb") as f:
+        steps = [json.loads(m.data) for _, c, m in make_reader(f).iter_messages() if c.topic == "/hrl/step"]
+    for name, first, last, _ in parts:
+        assert {s["part"] for s in steps if first <= s["step"] <= last} == {name.rsplit("/", 1)[1]}

@@ -67,6 +67,8 @@ class McapReport:
     """The last step found on /hrl/step."""
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)
     options: list[OptionSpan] = field(default_factory=list)
+    parts: list[OptionSpan] = field(default_factory=list)
+    """The parts of compound options ("pick_place@cereal/reach", ...), from /hrl/option's part events."""
 
     @property
     def truncated(self) -> bool:
@@ -82,6 +84,10 @@ class McapReport:
         """(option, first step, last step, reason) per option run, like `EpisodeResult.timeline`;
         reason is "cut off" for a run that the file ends inside."""
         return [(o.option, o.first, o.last, o.reason if o.reason is not None else "cut off") for o in self.options]
+
+    def part_timeline(self) -> list[tuple[str, int, int, str]]:
+        """(option/part, first step, last step, reason) per part of a compound option, as `timeline` counts them."""
+        return [(o.option, o.first, o.last, o.reason if o.reason is not None else "cut off") for o in self.parts]
 
     def episode(self) -> dict[str, Any]:
         """The `episode` metadata (or, in a file cut off before its end, `episode_start`), values parsed."""
@@ -127,6 +133,7 @@ class _State:
         self.channels: dict[int, Channel] = {}
         self.open: dict[int, OptionSpan] = {}
         self.last_step: dict[int, int] = {}
+        self.part: Optional[OptionSpan] = None  # the compound option's part running
 
 
 def _read_records(reader: StreamReader, rep: McapReport) -> None:
@@ -192,7 +199,15 @@ def _take(rec: Any, rep: McapReport, st: _State) -> None:
 
 def _option_event(msg: dict[str, Any], rep: McapReport, st: _State) -> None:
     oid, step = int(msg["option_id"]), int(msg["step"])
-    if msg["event"] == "start":
+    if msg["event"] == "part_start":
+        st.part = OptionSpan(msg["option"], oid, step, step + 1, step)
+    elif msg["event"] == "part_end":
+        span = st.part or OptionSpan(msg["option"], oid, step, step + 1, step)
+        span.last, span.reason = step, str(msg.get("reason"))
+        span.first = min(span.first, step)
+        rep.parts.append(span)
+        st.part = None
+    elif msg["event"] == "start":
         st.open[oid] = OptionSpan(msg["option"], oid, step, step, step)
     elif msg["event"] == "end":
         span = st.open.pop(oid, None) or OptionSpan(msg["option"], oid, step, step, step)
@@ -231,8 +246,11 @@ def format_report(rep: McapReport) -> str:
     lines.append("options:")
     if not rep.options:
         lines.append("  (none)")
-    for name, first, last, reason in rep.timeline():
-        lines.append(f"  {name:<8} steps {first:>4}-{last:<4} {reason}")
+    for o in rep.options:
+        lines.append(f"  {o.option:<8} steps {o.first:>4}-{o.last:<4} {o.reason if o.reason is not None else 'cut off'}")
+        for p in (p for p in rep.parts if p.option_id == o.option_id):
+            part = p.option.rsplit("/", 1)[-1]
+            lines.append(f"    {part:<8} steps {p.first:>4}-{p.last:<4} {p.reason}")
     if not rep.complete:
         lines.append(f"TRUNCATED: read {rep.messages:,} messages up to step {rep.steps}; what follows is lost")
     return "\n".join(lines)

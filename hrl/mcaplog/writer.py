@@ -226,6 +226,8 @@ def episode_outcome(result: Any) -> dict[str, Any]:
         # every flag the registered options report (options.registry): reach_eq20, grasp, place_eq21, dropped, ...
         **{f.name: bool(getattr(result, f.name)) for f in flags_shown([result])},
         "timeline": [list(t) for t in result.timeline()],
+        **({"part_timeline": [list(t) for t in result.part_timeline()]}
+           if hasattr(result, "part_timeline") and result.part_timeline() else {}),
         **({"objects_placed": dict(result.objects_placed)} if getattr(result, "objects_placed", None) else {}),
     }
 
@@ -570,6 +572,7 @@ class EpisodeLogger:
         self._option = ""
         self._option_id = -1
         self._option_start = 0
+        self._part: Optional[str] = None  # the running part of a compound option (pick_place's reach, grasp, ...)
         self.steps = 0
         """Control steps logged so far."""
 
@@ -588,6 +591,7 @@ class EpisodeLogger:
             "time": step * self.step_ns / 1e9,
             "option": self._option,
             "option_id": self._option_id,
+            "part": self._part,
             "action": np.asarray(action, dtype=np.float64).tolist(),
             "reward": _num(reward),
             "reward_terms": {str(k): _num(v) for k, v in terms.items()},
@@ -631,6 +635,25 @@ class EpisodeLogger:
             self._file.option(t, msg, text, level, True)  # flush: a crash later keeps every completed option
         else:
             raise ValueError(f"on_option event must be 'start' or 'end', got {event!r}")
+
+    def on_part(self, event: str, part: str, reason: Optional[str], step: int) -> None:
+        """A part of the running compound option starts or ends at episode step `step` (`hrl.episode.PartHook`).
+
+        Written to /hrl/option as events "part_start" / "part_end" whose `option` is "<option>/<part>" (e.g.
+        "pick_place@cereal/reach"), so Foxglove's State Transitions panel on /hrl/option.option shows the parts."""
+        if event not in ("start", "end"):
+            raise ValueError(f"on_part event must be 'start' or 'end', got {event!r}")
+        if not self._started:
+            self._start()
+        self._file.write(self._batch)
+        label = f"{self._option}/{part}"
+        msg = {"event": f"part_{event}", "option": label, "part": str(part), "parent": self._option,
+               "option_id": self._option_id, "step": int(step), "reason": reason}
+        self._part = str(part) if event == "start" else None
+        text = f"part {label} {'starts' if event == 'start' else 'ends'} at step {step}" + (
+            f": {reason}" if reason else "")
+        self._file.option(self._t(step), msg, text, "Info" if reason in (None, "success") else "Warning",
+                          event == "end")
 
     # ------------------------------------------------------------------ closing
     def close(self, outcome: Optional[Mapping[str, Any]] = None) -> Path:
