@@ -357,9 +357,6 @@ def evaluate_option(option: str, checkpoint: Optional[str], episodes: int, seed:
         raise UserError("--episodes must be at least 1")
     if num_envs < 1:
         raise UserError("--num-envs must be at least 1")
-    if num_envs > 1 and (checkpoint is None or log_mcap):
-        raise UserError("--num-envs > 1 needs a checkpoint and no --log-mcap: the scripted controller and MCAP "
-                        "logging need the env in this process; use --num-envs 1")
     if (after_drop or place_checkpoint) and option != "reach":
         raise UserError("--after-drop and --place-checkpoint are for the reach option (where a re-reach starts)")
     if not 0.0 <= after_drop <= 1.0:

@@ -149,9 +149,15 @@ def test_eval_in_worker_processes_matches_one_env(tmp_path, option, episodes):
     assert res[1]["per_object"] == res[2]["per_object"] and set(res[1]["per_object"]) == {"can"}
 
 
-def test_eval_num_envs_needs_a_checkpoint(capsys):
-    assert hrl_main(["eval-option", "reach", "--checkpoint", "scripted", "--num-envs", "2"]) == 2
-    assert "--num-envs 1" in capsys.readouterr().err
+def test_eval_in_workers_runs_the_scripted_controller_too(tmp_path):
+    """Whole episodes in the workers, each with its own env and controller: the scripted place (start states
+    from the scripted reach and grasp) gives the same episodes in two processes as in one."""
+    from hrl import api
+
+    one = api.evaluate_option("place", None, 3, 7, object="milk", num_envs=1)
+    two = api.evaluate_option("place", None, 3, 7, object="milk", num_envs=2)
+    keys = ["success_rate", "mean_steps", "object_placed_rate", "dropped_rate", "per_object", "failures"]
+    assert [one[k] for k in keys] == [two[k] for k in keys] and two["num_envs"] == 2
 
 
 def test_overlapped_training_learns_exactly_what_sequential_training_does(tmp_path):

@@ -36,8 +36,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "(default: the scripted place)")
     p.add_argument("--object", default=None, help="fix the object (default: random per episode)")
     p.add_argument("--num-envs", type=int, default=None, metavar="N",
-                   help="run the episodes in N worker processes, the same results as 1 (default: one per core for a "
-                        "checkpoint; 1, in this process, for the scripted controller or with --log-mcap)")
+                   help="run the episodes in N worker processes, each with its own env and policy; the same results "
+                        "as 1 (default: one per core)")
     p.add_argument("--json", default=None, metavar="FILE", help="also write the results as JSON")
     p.add_argument("--log-mcap", default=None, metavar="DIR", help="write each episode as DIR/ep_NNNNNN.mcap")
 
@@ -53,7 +53,7 @@ def main(args: argparse.Namespace) -> int:
     if num_envs is None:
         from hrl.parallel import default_workers
 
-        num_envs = default_workers() if ck is not None and not args.log_mcap else 1
+        num_envs = default_workers()
     res = api.evaluate_option(args.option, ck, args.episodes, args.seed, reach_checkpoint=args.reach_checkpoint,
                               object=args.object, log_mcap=args.log_mcap, num_envs=num_envs,
                               after_drop=args.after_drop, place_checkpoint=args.place_checkpoint)

@@ -7,14 +7,12 @@ import time
 from pathlib import Path
 from typing import Any, Callable, Optional
 
-import gymnasium as gym
 import numpy as np
 
 from hrl.progress import progress
 from hrl.train import checkpoint as ckpt
 from hrl.train.config import TrainConfig
-from hrl.train.sac_trainer import make_option_env, option_env_kwargs
-from hrl.errors import UserError
+from hrl.train.sac_trainer import make_option_env
 
 #: Evaluation episodes use seeds far from training's (training uses seed * 1_000_003 + e).
 EVAL_SEED_OFFSET = 10**9
@@ -57,162 +55,115 @@ class Tally:
         return out
 
 
-def evaluate_policy(env: Any, option: str, policy: Callable[[np.ndarray], np.ndarray], episodes: int,
-                    seed: int, desc: str = "eval", log_mcap: Optional[str | Path] = None,
-                    metadata: Optional[dict[str, Any]] = None) -> dict[str, Any]:
-    """Run `episodes` episodes (seeds seed, seed+1, ...) of `policy` on `env` and tally the outcomes.
-
-    With `log_mcap`, each episode is written to DIR/ep_NNNNNN.mcap as one option run.
-    """
+def eval_episode(env: Any, option: str, policy: Callable[[np.ndarray], np.ndarray], reset_seed: int,
+                 log_path: Optional[Path] = None, metadata: Optional[dict[str, Any]] = None
+                 ) -> tuple[str, bool, int, bool, bool]:
+    """One deterministic episode of `policy` from `env.reset(seed=reset_seed)`: (object, success, steps, dropped,
+    placed), the row `Tally.add` takes. Place: after Eq. 21 with the object in hand the gripper opens and the object
+    falls (`release_outside_episode`), so placed is the strict outcome. `log_path` writes it as one MCAP option run."""
     import contextlib
 
-    from hrl.mcaplog import EpisodeLogger, episode_path
+    from hrl.mcaplog import EpisodeLogger
     from options.base import Reason
     from options.builtin import release_outside_episode
     from options.runner import OptionResult
 
-    tally = Tally(option)
-    t0 = time.perf_counter()
-    with progress(total=episodes, desc=desc, unit="ep") as bar:
-        for i in range(episodes):
-            obs, info = env.reset(seed=EVAL_SEED_OFFSET + seed + i)
-            bind = getattr(policy, "bind", None)
-            if bind is not None:  # scripted controllers read the sim of the episode they act in
-                bind(env.unwrapped)
-            n, terminated, truncated, lost, ret = 0, False, False, False, 0.0
-            log = (EpisodeLogger(episode_path(log_mcap, i), env, dict(metadata or {}, seed=EVAL_SEED_OFFSET + seed + i))
-                   if log_mcap else contextlib.nullcontext())
-            with log:
-                if log_mcap:
-                    log.on_option("start", option, 0)
-                while not (terminated or truncated):
-                    action = policy(obs)
-                    obs, reward, terminated, truncated, info = env.step(action)
-                    n += 1
-                    ret += reward
-                    lost |= option == "place" and not info["object_in_hand"]
-                    if log_mcap:
-                        log.on_step(n, action, obs, reward, info)
-                if log_mcap:
-                    reason = Reason.SUCCESS if terminated else Reason.TIMEOUT
-                    log.on_option("end", OptionResult(option, reason, n, ret, obs, info, terminated, truncated), n)
-                    log.close({"success": bool(terminated), "steps": n, "return": ret})
-            # Eq. 21 met with the object in hand: open the gripper and let it fall into the bin
-            placed = option == "place" and terminated and not lost and release_outside_episode(env.unwrapped)
-            tally.add(info["object"], terminated, n, lost, placed, seed=EVAL_SEED_OFFSET + seed + i)
-            bar.update(1)
-            bar.set_postfix(success=f"{tally.success_rate():.0%}")
-    return tally.result(seed, time.perf_counter() - t0)
+    obs, info = env.reset(seed=reset_seed)
+    bind = getattr(policy, "bind", None)
+    if bind is not None:  # scripted controllers read the sim of the episode they act in
+        bind(env.unwrapped)
+    n, terminated, truncated, lost, ret = 0, False, False, False, 0.0
+    log = (EpisodeLogger(log_path, env, dict(metadata or {}, seed=reset_seed)) if log_path is not None
+           else contextlib.nullcontext())
+    with log:
+        if log_path is not None:
+            log.on_option("start", option, 0)
+        while not (terminated or truncated):
+            action = policy(obs)
+            obs, reward, terminated, truncated, info = env.step(action)
+            n += 1
+            ret += reward
+            lost |= option == "place" and not info["object_in_hand"]
+            if log_path is not None:
+                log.on_step(n, action, obs, reward, info)
+        if log_path is not None:
+            reason = Reason.SUCCESS if terminated else Reason.TIMEOUT
+            log.on_option("end", OptionResult(option, reason, n, ret, obs, info, terminated, truncated), n)
+            log.close({"success": bool(terminated), "steps": n, "return": ret})
+    placed = option == "place" and terminated and not lost and release_outside_episode(env.unwrapped)
+    return str(info["object"]), bool(terminated), n, bool(lost), bool(placed)
 
 
-class EvalEpisodes(gym.Wrapper):
-    """Runs inside a vector-env worker: resets with the episode seeds it is given, in order, and for
-    place releases the object after an Eq. 21 success with the object still in hand, so that the last
-    step's `object_placed` is the strict outcome (as `evaluate_policy` does in-process)."""
+def _policy(option: str, checkpoint: Optional[str | Path]) -> Callable[[np.ndarray], np.ndarray]:
+    """The checkpoint's deterministic policy, or the scripted controller (None)."""
+    if checkpoint is None:
+        from options import ScriptedPlace, ScriptedReach
 
-    def __init__(self, env: Any, option: str, seeds: list[int]) -> None:
-        super().__init__(env)
-        self.option, self.seeds, self.lost = option, list(seeds), False
-
-    def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
-        if seed is None and self.seeds:
-            seed = self.seeds.pop(0)
-        self.lost = False
-        return self.env.reset(seed=seed, options=options)
-
-    def step(self, action: Any):
-        from options.builtin import release_outside_episode
-
-        obs, r, term, trunc, info = self.env.step(action)
-        if self.option == "place":
-            self.lost |= not info["object_in_hand"]
-            if term:
-                info = dict(info, object_placed=(not self.lost) and release_outside_episode(self.env.unwrapped))
-        return obs, r, term, trunc, info
+        return ScriptedReach() if option == "reach" else ScriptedPlace()
+    return ckpt.load_policy(checkpoint, option)
 
 
-def _eval_env(option: str, kwargs: dict[str, Any], seeds: list[int]) -> EvalEpisodes:
-    import envs
+class EvalSession:
+    """One process's env and policy for the evaluation `cfg` (picklable: `hrl.parallel` workers build one each);
+    `session(i)` runs episode i (reset seed EVAL_SEED_OFFSET + seed + i) and returns its `Tally` row."""
 
-    return EvalEpisodes(envs.make(option, **kwargs), option, seeds)
+    def __init__(self, cfg: TrainConfig, checkpoint: Optional[str | Path], log_mcap: Optional[str | Path] = None,
+                 metadata: Optional[dict[str, Any]] = None) -> None:
+        self.cfg, self.log_mcap, self.metadata = cfg, log_mcap, metadata
+        self.policy = _policy(cfg.option, checkpoint)  # before the env: a bad file fails at once
+        self.env = make_option_env(cfg)
 
+    def __call__(self, i: int) -> tuple[str, bool, int, bool, bool]:
+        from hrl.mcaplog import episode_path
 
-def evaluate_policy_vec(cfg: TrainConfig, policy: Callable[[np.ndarray], np.ndarray], episodes: int, seed: int,
-                        num_envs: int, desc: str = "eval") -> dict[str, Any]:
-    """`evaluate_policy` over `num_envs` worker processes: the same episodes (seeds), the same tallies.
+        log = episode_path(self.log_mcap, i) if self.log_mcap else None
+        return eval_episode(self.env, self.cfg.option, self.policy, EVAL_SEED_OFFSET + self.cfg.seed + i, log,
+                            self.metadata)
 
-    Worker w runs episodes w, w + N, w + 2N, ...; the policy acts on each observation alone (not as a
-    batch), so every episode is bit-identical to the single-env evaluation.
-    """
-    from envs.vector import PickPlaceVecEnv
-
-    n = min(num_envs, episodes)
-    assign = [list(range(w, episodes, n)) for w in range(n)]
-    kw = option_env_kwargs(cfg)
-    seeds = [[EVAL_SEED_OFFSET + seed + e for e in a] for a in assign]  # worker w's reset seeds, in order
-    fns = [functools.partial(_eval_env, cfg.option, kw, s) for s in seeds]
-    vec = PickPlaceVecEnv(fns)
-    option = cfg.option
-    tally = Tally(option)
-    done_count = [0] * n
-    ep_len, lost = np.zeros(n, dtype=int), np.zeros(n, dtype=bool)
-    t0 = time.perf_counter()
-    try:
-        obs, _ = vec.reset()
-        with progress(total=episodes, desc=desc, unit="ep") as bar:
-            while sum(done_count) < episodes:
-                actions = np.stack([policy(o) for o in obs])
-                obs, _, term, trunc, info = vec.step(actions)
-                ep_len += 1
-                if option == "place":
-                    lost |= ~info["object_in_hand"]
-                for i in np.flatnonzero(term | trunc):
-                    if done_count[i] < len(assign[i]):
-                        placed = option == "place" and term[i] and not lost[i] and info["object_placed"][i]
-                        tally.add(info["object"][i], term[i], ep_len[i], lost[i], placed,
-                                  seed=seeds[i][done_count[i]])
-                        done_count[i] += 1
-                        bar.update(1)
-                        bar.set_postfix(success=f"{tally.success_rate():.0%}")
-                    ep_len[i], lost[i] = 0, False
-    finally:
-        vec.close()
-    return dict(tally.result(seed, time.perf_counter() - t0), num_envs=n)
+    def close(self) -> None:
+        self.env.close()
 
 
 def evaluate_checkpoint(option: str, checkpoint: Optional[str | Path], episodes: int, seed: int,
                         reach_checkpoint: Optional[str] = None, object: Optional[str] = None,
                         log_mcap: Optional[str] = None, num_envs: int = 1, after_drop: float = 0.0,
                         place_checkpoint: Optional[str] = None) -> dict[str, Any]:
-    """Evaluate an option checkpoint (or the scripted controller when `checkpoint` is None).
+    """Evaluate an option checkpoint (or the scripted controller when `checkpoint` is None) on reset seeds
+    EVAL_SEED_OFFSET + seed + 0, 1, ...
 
     reach with `after_drop` > 0: that fraction of the episodes start where a drop during place (by
     `place_checkpoint`, or the scripted place) leaves the arm and the object (`TrainConfig.after_drop`).
 
-    `num_envs` > 1 runs the episodes in worker processes (`evaluate_policy_vec`; checkpoints only,
-    no MCAP logging), with the same results as one env.
+    `num_envs` > 1 runs whole episodes in that many worker processes (`hrl.parallel`), each with its own env and
+    policy; every episode depends on its seed alone, so the result is the same as one process's.
     """
+    from hrl.mcaplog import file_digest
+    from hrl.parallel import map_in_workers
+
     cfg = TrainConfig(option=option, seed=seed, reach_checkpoint=reach_checkpoint, object=object,
                       after_drop=after_drop, place_checkpoint=place_checkpoint)
-    if num_envs > 1:
-        if checkpoint is None or log_mcap:
-            raise UserError("--num-envs > 1 evaluates checkpoints without --log-mcap; the scripted controller "
-                             "and MCAP logging need the env in this process (use --num-envs 1)")
-        res = evaluate_policy_vec(cfg, ckpt.load_policy(checkpoint, option), episodes, seed, num_envs,
-                                  desc=f"eval {option} x{num_envs}")
-        res["checkpoint"] = str(checkpoint)
-        return res
-    if checkpoint is None:
-        from options import ScriptedPlace, ScriptedReach
-
-        policy: Callable[[np.ndarray], np.ndarray] = ScriptedReach() if option == "reach" else ScriptedPlace()
-    else:
-        policy = ckpt.load_policy(checkpoint, option)  # before the env: a bad file fails at once
-    env = make_option_env(cfg)
-    from hrl.mcaplog import file_digest
-
     meta = {"manager": f"eval-option {option}", "checkpoints": {option: file_digest(checkpoint)}}
-    result = evaluate_policy(env, option, policy, episodes, seed, desc=f"eval {option}", log_mcap=log_mcap,
-                             metadata=meta)
+    tally = Tally(option)
+    n = min(num_envs, episodes)
+    t0 = time.perf_counter()
+    with progress(total=episodes, desc=f"eval {option}" + (f" x{n}" if n > 1 else ""), unit="ep") as bar:
+        def add(i: int, row: tuple[str, bool, int, bool, bool]) -> None:
+            tally.add(*row, seed=EVAL_SEED_OFFSET + seed + i)
+            bar.update(1)
+            bar.set_postfix(success=f"{tally.success_rate():.0%}")
+
+        if n > 1:
+            _policy(option, checkpoint)  # a bad file fails here, before the workers start
+            map_in_workers(functools.partial(EvalSession, cfg, checkpoint, log_mcap, meta), episodes, n, on_result=add)
+        else:
+            session = EvalSession(cfg, checkpoint, log_mcap, meta)
+            try:
+                for i in range(episodes):
+                    add(i, session(i))
+            finally:
+                session.close()
+    result = tally.result(seed, time.perf_counter() - t0)
+    if n > 1:
+        result["num_envs"] = n
     result["checkpoint"] = str(checkpoint) if checkpoint else "scripted"
     return result
