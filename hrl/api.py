@@ -78,10 +78,12 @@ def check_run(task: Any, manager: str, episodes: int, seed: int, object: Optiona
         raise UserError("--perturb is for single-object tasks")
 
 
-def check_capture(camera: Optional[str], log_mcap: Optional[str], video: Optional[str], fps: float) -> None:
+def check_capture(camera: Optional[str], log_mcap: Optional[str], video: Optional[str], fps: float,
+                  dataset: Optional[str] = None) -> None:
     """The checks on what `run` records besides the tables (camera, frame rate); UserError on the first that fails."""
-    if camera is not None and not (log_mcap or video):
-        raise UserError("--camera adds a camera to the MCAP logs or the videos: use it with --log-mcap DIR or --video DIR")
+    if camera is not None and not (log_mcap or video or dataset):
+        raise UserError("--camera adds a camera to the MCAP logs, the videos or the dataset: use it with --log-mcap "
+                        "DIR, --video DIR or --dataset DIR")
     if fps <= 0 or fps > 20:
         raise UserError(f"--fps must be in (0, 20] (the control rate is 20 Hz), got {fps}")
 
@@ -234,7 +236,7 @@ def run(task: str = "pick_place", manager: str = "fixed", episodes: int = 20, se
 
     spec = get_task(task)
     check_run(spec, manager, episodes, seed, object, perturb)
-    check_capture(camera, log_mcap, video, fps)
+    check_capture(camera, log_mcap, video, fps, dataset)
     if workers < 1:
         raise UserError(f"--workers must be at least 1, got {workers}")
     if manager == "learned" and manager_checkpoint is None:

@@ -90,7 +90,7 @@ def test_mp4_has_one_frame_per_camera_step_and_the_outcome_in_its_name(recorded)
 
 def test_camera_errors_are_one_line(capsys, tmp_path):
     assert hrl_main(["run", "--episodes", "1", "--scripted", "--camera", "frontview"]) == 2
-    assert "use it with --log-mcap DIR or --video DIR" in capsys.readouterr().err
+    assert "use it with --log-mcap DIR, --video DIR or --dataset DIR" in capsys.readouterr().err
     assert hrl_main(["run", "--episodes", "1", "--scripted", "--video", str(tmp_path), "--camera", "nosuch"]) == 2
     assert "unknown camera 'nosuch'; the scene has frontview, birdview, agentview" in capsys.readouterr().err
     assert hrl_main(["run", "--episodes", "1", "--scripted", "--video", str(tmp_path), "--camera-size", "161x120"]) == 2

@@ -169,3 +169,17 @@ def test_sort_episodes_record_one_span_per_option_and_object(tmp_path):
             assert [f"{o}@{obj}" for o in ("reach", "grasp", "place", "release")] == \
                 [s for s in spans if s.endswith("@" + obj) and not s.startswith("home")][:4]
     assert sum(outcome["objects_placed"].values()) >= 3
+
+
+def test_camera_frames_are_recorded_every_control_step(tmp_path):
+    from hrl import api
+
+    api.run("pick_place", "fixed", episodes=1, seed=5, scripted=True, workers=1, dataset=str(tmp_path / "cam"),
+            camera="frontview", camera_size=(64, 48))
+    with h5py.File(tmp_path / "cam" / "dataset.hdf5", "r") as f:
+        g = f["data/demo_0"]
+        n = g.attrs["num_samples"]
+        img, nxt = g["obs/frontview_image"], g["next_obs/frontview_image"]
+        assert img.shape == (n, 48, 64, 3) and img.dtype == np.uint8 and nxt.shape == img.shape
+        assert img[0].std() > 0 and not np.array_equal(img[0], img[n - 1])  # a picture, and the arm moved
+        np.testing.assert_array_equal(img[1:], nxt[:-1])

@@ -45,7 +45,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--camera", default=None, metavar="NAME",
                    help="with --log-mcap: add robosuite camera NAME (frontview, agentview, birdview, ...) to each file as "
                         "/camera/NAME (H.264 foxglove.CompressedVideo); with --video: the camera filmed (default "
-                        "frontview). Rendering costs about 0.1 s a frame on a CPU")
+                        "frontview); with --dataset: its image at every control step. About 0.1 s a frame on a CPU")
     p.add_argument("--video", default=None, metavar="DIR",
                    help="write each episode as DIR/<manager>/episode_<i>_<outcome>.mp4, the running option drawn on "
                         "the frames")
@@ -87,7 +87,7 @@ def main(args: argparse.Namespace) -> int:
     for m in managers:  # every check before the first episode runs
         api.check_run(task, m, args.episodes, args.seed, args.object, args.perturb or ())
     size = api.parse_size(args.camera_size)
-    api.check_capture(args.camera, args.log_mcap, args.video, args.fps)
+    api.check_capture(args.camera, args.log_mcap, args.video, args.fps, args.dataset)
     if args.manager_checkpoint is not None and "learned" not in managers:
         raise UserError("--manager-checkpoint is only used with --manager learned")
     manager_ck = args.manager_checkpoint or (api.shipped_manager_checkpoint(task) if "learned" in managers else None)
