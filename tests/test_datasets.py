@@ -93,14 +93,14 @@ def test_stored_states_give_the_stored_observations(recorded):
 
 
 def test_stored_actions_replay_in_robosuite(recorded):
-    """robomimic's route: robosuite built from env_args alone, the demo's model and first state, its actions through
-    robosuite's own step: the object ends in its bin, where the episode left it."""
+    """robomimic's route: robosuite built from env_args alone, the demo's model XML and first state, its actions
+    through robosuite's own step: the replay is exact, and the object ends placed, where the episode left it."""
     from hrl.datasets.replay import replay_actions
 
     tmp, _ = recorded
     for demo in ("demo_0", "demo_2"):
         r = replay_actions(tmp / "one" / "dataset.hdf5", demo)
-        assert r["placed"] and r["stored_placed"] and r["object_error_m"] < 0.005, r
+        assert r["placed"] and r["stored_placed"] and r["state_error"] == 0.0 and r["object_error_m"] == 0.0, r
 
 
 def test_workers_record_the_same_demos(recorded, tmp_path):

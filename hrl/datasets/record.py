@@ -52,7 +52,11 @@ class EpisodeRecorder:
 
     def __init__(self, env: Any, camera: Optional[Any] = None) -> None:
         self.env, self.base, self.camera = env, env.unwrapped, camera
-        self._xml: Optional[str] = None
+        # robosuite's own scene XML (its world model), at full precision: loaded back (robomimic's route) it rebuilds
+        # this very model, so the stored actions replay exactly. (`sim.model.get_xml()`, what robosuite's data
+        # collection stores, is MuJoCo's *last loaded* model, printed with rounded numbers: a replay from it drifts
+        # by about 1e-7 a step, and another env built in the process in between would even give its model.)
+        self._xml: str = self.base.robosuite.model.get_xml()
 
     def begin(self, seed: int) -> None:
         self.seed = seed
@@ -99,8 +103,6 @@ class EpisodeRecorder:
 
     def finish(self, res: Any) -> EpisodeRecord:
         """The record of the episode just run (`res`: its `hrl.episode.EpisodeResult`)."""
-        if self._xml is None:  # the model is the same for every episode of this env (soft resets)
-            self._xml = self.base.robosuite.sim.model.get_xml()
         if not self._started:  # no option ever started: the reset state alone
             self._snap(self.base.last_obs)
         n = len(self._actions)

@@ -45,7 +45,8 @@ def replay_states(path: str | Path, demo: str, task: str = "pick_place") -> floa
 def replay_actions(path: str | Path, demo: str) -> dict[str, Any]:
     """Replay `demo`'s actions from its first state in a robosuite env built from env_args; returns placed (the
     strict criterion at the end), the stored outcome's placed, and the distance (m) of the object's final position
-    from the recorded one (the demo's `final_state`: robomimic keeps the states before each action only)."""
+    from the recorded one (the demo's `final_state`: robomimic keeps the states before each action only), and the
+    largest difference of the final state from it (`state_error`; 0.0: the replay is exact)."""
     from envs.objects import OBJECTS
     from envs.placement import PlacementCheck
     from envs.scene import _quiet_robosuite
@@ -75,11 +76,14 @@ def replay_actions(path: str | Path, demo: str) -> dict[str, Any]:
         data = env.sim.data._data
         placed = bool(PlacementCheck(env).placed(data, idx))
         body = env.obj_body_id[env.objects[idx].name]
+        env.sim.forward()  # the kinematics of the final state itself (after a step they lag it by one substep)
         end = np.array(data.xpos[body])
+        state_error = float(np.abs(np.asarray(env.sim.get_state().flatten()) - final).max())
         env.sim.set_state_from_flattened(final)  # the recorded state after the last action
         env.sim.forward()
         return {"placed": placed, "stored_placed": bool(outcome.get("placed", False)),
-                "object_error_m": float(np.linalg.norm(end - data.xpos[body])), "steps": int(len(actions))}
+                "object_error_m": float(np.linalg.norm(end - data.xpos[body])), "state_error": state_error,
+                "steps": int(len(actions))}
     finally:
         env.close()
 
