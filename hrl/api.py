@@ -12,6 +12,7 @@ Bad input is a `hrl.errors.UserError` (one line that says what to do), as on the
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import time
 from dataclasses import dataclass
@@ -160,6 +161,7 @@ class EpisodeSession:
         self.every = steps_per_frame(spec.fps, self.freq)
         self.feed = CameraFeed(self.cam, self.every, self.freq) if self.cam is not None and spec.log_mcap else None
         self.recorder = None
+        self.dataset_cam = None
         if spec.dataset:
             from hrl.camera import Camera
             from hrl.datasets.record import EpisodeRecorder
@@ -181,19 +183,20 @@ class EpisodeSession:
             self.recorder.begin(s)
             hooks.sinks.append(self.recorder)
         try:
-            if spec.log_mcap:
-                meta = {"seed": s, "manager": spec.manager, "checkpoints": spec.checkpoints,
-                        "perturb": list(spec.perturb)}
-                with EpisodeLogger(episode_path(Path(spec.log_mcap) / spec.manager, i), env, meta,
-                                   camera=self.feed) as log:
+            with contextlib.ExitStack() as stack:
+                log = None
+                if spec.log_mcap:
+                    meta = {"seed": s, "manager": spec.manager, "checkpoints": spec.checkpoints,
+                            "perturb": list(spec.perturb)}
+                    log = stack.enter_context(EpisodeLogger(episode_path(Path(spec.log_mcap) / spec.manager, i),
+                                                            env, meta, camera=self.feed))
                     hooks.sinks.insert(0, log)
-                    res = run_episode(env, self.manager, self.options, seed=s, max_decisions=self.max_decisions,
-                                      on_step=hooks.on_step, on_option=hooks.on_option, on_part=hooks.on_part)
-                    log.close(episode_outcome(res))
-            else:
+                on = bool(hooks.sinks)
                 res = run_episode(env, self.manager, self.options, seed=s, max_decisions=self.max_decisions,
-                                  on_step=hooks.on_step if hooks.sinks else None,
-                                  on_option=hooks.on_option if hooks.sinks else None)
+                                  on_step=hooks.on_step if on else None, on_option=hooks.on_option if on else None,
+                                  on_part=hooks.on_part if on else None)
+                if log is not None:
+                    log.close(episode_outcome(res))
         except BaseException:
             if clip is not None:
                 clip.abort()
@@ -203,7 +206,7 @@ class EpisodeSession:
         return res if self.recorder is None else (res, self.recorder.finish(res))
 
     def close(self) -> None:
-        for cam in (self.cam, getattr(self, "dataset_cam", None)):
+        for cam in (self.cam, self.dataset_cam):
             if cam is not None:
                 cam.close()
         self.env.close()
