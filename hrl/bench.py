@@ -98,16 +98,23 @@ def bench_sim(steps: int = 1500, vec_sizes: tuple[int, ...] = (1, 2, 4), seed: i
     return out
 
 
-#: End-to-end training variants of `bench_train`: name -> (SAC overrides, torch threads, env_process).
-#: "recipe" is an earlier reach recipe (reach_yaw_bc.json, in git history): batch 256, 2 updates every
-#: 4 env steps. "utd025" keeps the batch and halves the update frequency (1 update every 4 steps).
-TRAIN_VARIANTS: dict[str, tuple[dict[str, Any], int, bool]] = {
-    "recipe": ({"updates_per_step": 0.5, "update_every": 2}, 1, False),
-    "recipe_2threads": ({"updates_per_step": 0.5, "update_every": 2}, 2, False),
-    "recipe_overlapped": ({"updates_per_step": 0.5, "update_every": 2}, 1, True),
-    "utd025": ({"updates_per_step": 0.25, "update_every": 4}, 1, False),
-    "utd025_2threads": ({"updates_per_step": 0.25, "update_every": 4}, 2, False),
-    "utd025_overlapped": ({"updates_per_step": 0.25, "update_every": 4}, 1, True),
+#: End-to-end training variants of `bench_train`: name -> (SAC overrides, torch threads of the learner, how env
+#: and learner share the machine: "serial", "env_process" (the env in a worker, stepped while the updates run, the
+#: same weights bit for bit) or "async" (`hrl.train.collector`: a collector process acting with the newest
+#: weights)). "recipe" is an earlier reach recipe (reach_yaw_bc.json, in git history): batch 256, 2 updates every
+#: 4 env steps. "utd025" keeps the batch and halves the update frequency (1 update every 4 steps). "reach" is the
+#: packaged reach recipe's SAC settings (`hrl/recipes/reach.json`: UTD 0.25, 2 threads, the behaviour-cloning
+#: term on 500 demonstration steps, collected before the clock starts).
+TRAIN_VARIANTS: dict[str, tuple[dict[str, Any], int, str]] = {
+    "recipe": ({"updates_per_step": 0.5, "update_every": 2}, 1, "serial"),
+    "recipe_2threads": ({"updates_per_step": 0.5, "update_every": 2}, 2, "serial"),
+    "recipe_overlapped": ({"updates_per_step": 0.5, "update_every": 2}, 1, "env_process"),
+    "utd025": ({"updates_per_step": 0.25, "update_every": 4}, 1, "serial"),
+    "utd025_2threads": ({"updates_per_step": 0.25, "update_every": 4}, 2, "serial"),
+    "utd025_overlapped": ({"updates_per_step": 0.25, "update_every": 4}, 1, "env_process"),
+    "utd025_async": ({"updates_per_step": 0.25, "update_every": 4}, 1, "async"),
+    "reach": ({"recipe": "reach"}, 2, "serial"),
+    "reach_async": ({"recipe": "reach"}, 1, "async"),
 }
 
 
@@ -143,15 +150,27 @@ def bench_train(steps: int = 3000, seed: int = 0, variants: tuple[str, ...] = tu
     buf.add_batch(x, rng.uniform(-1, 1, (5000, 8)), rng.normal(size=5000), x, np.zeros(5000), np.zeros(5000))
     ups = _rate(lambda: agent.update(buf.sample(sac.batch_size, rng)), 200)
     e2e: dict[str, float] = {}
+    steady: dict[str, float] = {}
     for name in variants:
-        overrides, threads, env_process = TRAIN_VARIANTS[name]
-        sac_cfg = SACConfig(torch_threads=threads, learning_starts=256, **overrides)
+        overrides, threads, mode = TRAIN_VARIANTS[name]
+        train_kw: dict[str, Any] = {}
+        if overrides.get("recipe"):
+            from hrl import recipes
+
+            recipe = recipes.load("reach")
+            overrides = {k: v for k, v in recipe.sac.items() if k != "torch_threads"}
+            train_kw = {"success_bonus": recipe.train.get("success_bonus", 0.0), "demo_steps": 500}
+        sac_cfg = SACConfig(**{**overrides, "torch_threads": threads, "learning_starts": 256})
         with tempfile.TemporaryDirectory() as tmp:
-            cfg = TrainConfig(steps=steps, checkpoint_every=10**9, log_every=500, env_process=env_process)
+            cfg = TrainConfig(steps=steps, checkpoint_every=10**9, log_every=500, env_process=mode == "env_process",
+                              collector="async" if mode == "async" else "serial", **train_kw)
             tr = Trainer(cfg, sac_cfg, tmp)
             t0 = time.perf_counter()
             tr.train()
             e2e[name] = steps / (time.perf_counter() - t0)
+            # the steady state: the trainer's own steps/s per log interval, after the first 1,000 steps
+            rates = [c["steps_per_s"] for c in tr.curve if c["step"] > 1000]
+            steady[name] = float(np.median(rates)) if rates else e2e[name]
     import torch
 
     torch.set_num_threads(1)  # the 2-thread variant set it process-wide; measure the reference as before
@@ -164,10 +183,13 @@ def bench_train(steps: int = 3000, seed: int = 0, variants: tuple[str, ...] = tu
         "sac_updates_per_s": ups, "sac_updates_ratio": ups / ref,
         "train_steps_per_s": e2e,
         "train_ratio": {k: v / ref for k, v in e2e.items()},
+        "train_steady_steps_per_s": steady,
+        "train_steady_ratio": {k: v / ref for k, v in steady.items()},
         "train_variants": {k: dict(TRAIN_VARIANTS[k][0], torch_threads=TRAIN_VARIANTS[k][1],
-                                   env_process=TRAIN_VARIANTS[k][2]) for k in variants},
+                                   mode=TRAIN_VARIANTS[k][2]) for k in variants},
         "train_config": "batch 256, 256x256 critics with LayerNorm, updates from step 256; env_process: the env "
-                        "steps in a worker process while the learner updates",
+                        "steps in a worker process while the learner updates; async: a collector process acts "
+                        "with the newest weights while the learner updates (start-up included in the time)",
     }
 
 

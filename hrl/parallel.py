@@ -12,11 +12,12 @@ a worker that dies (killed, out of memory) is named with its exit code.
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing as mp
 import os
 import queue as queue_mod
 import traceback
-from typing import Any, Callable, Optional, Protocol, Sequence
+from typing import Any, Callable, Iterator, Optional, Protocol, Sequence
 
 from hrl.errors import UserError
 
@@ -50,6 +51,22 @@ def _worker(make: Callable[[], Job], tasks: Any, results: Any) -> None:
             close()
 
 
+@contextlib.contextmanager
+def one_thread_env() -> Iterator[None]:
+    """OMP_NUM_THREADS=1 and MKL_NUM_THREADS=1 in this process's environment while the block runs, so that the
+    processes it spawns (which inherit it) run torch and BLAS on one thread; restored afterwards."""
+    saved = {k: os.environ.get(k) for k in ("OMP_NUM_THREADS", "MKL_NUM_THREADS")}
+    os.environ.update(OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
+    try:
+        yield
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
 def map_in_workers(make: Callable[[], Job], n_items: int, workers: int,
                    on_result: Optional[Callable[[int, Any], None]] = None) -> list[Any]:
     """[job(0), ..., job(n_items - 1)] with `job = make()` built once in each of `workers` spawned processes.
@@ -67,18 +84,10 @@ def map_in_workers(make: Callable[[], Job], n_items: int, workers: int,
     n = min(workers, n_items)
     for _ in range(n):
         tasks.put(None)
-    saved = {k: os.environ.get(k) for k in ("OMP_NUM_THREADS", "MKL_NUM_THREADS")}
-    os.environ.update(OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")  # inherited by the spawned workers
     procs = [ctx.Process(target=_worker, args=(make, tasks, results), daemon=True) for _ in range(n)]
-    try:
+    with one_thread_env():
         for p in procs:
             p.start()
-    finally:
-        for k, v in saved.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
     out: list[Any] = [None] * n_items
     done = 0
     try:
@@ -124,4 +133,4 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-__all__: Sequence[str] = ("map_in_workers", "default_workers")
+__all__: Sequence[str] = ("map_in_workers", "default_workers", "one_thread_env")

@@ -175,3 +175,52 @@ def test_overlapped_training_learns_exactly_what_sequential_training_does(tmp_pa
         actors.append(tr.agent.actor.state_dict())
     for k in actors[0]:
         torch.testing.assert_close(actors[0][k], actors[1][k], rtol=0, atol=0)
+
+
+def test_async_collector_keeps_the_update_to_data_ratio_and_resumes(tmp_path):
+    """collector "async" (a process stepping the real env while this one updates): every env step reaches the
+    buffer once, the updates after S steps are exactly the recipe's count (`SACConfig.updates_due`, here 1 per 4
+    steps after 40), the episodes are counted, and a second run resumes from the first's checkpoint."""
+    import json
+
+    import numpy as np
+
+    from hrl.sac import SACConfig
+    from hrl.train.config import TrainConfig
+    from hrl.train.sac_trainer import Trainer
+
+    sac = SACConfig(learning_starts=40, batch_size=16, hidden=(16, 16), torch_threads=1, updates_per_step=0.25,
+                    update_every=4)
+    cfg = TrainConfig(steps=150, checkpoint_every=100, log_every=50, collector="async")
+    tr = Trainer(cfg, sac, tmp_path / "run")
+    assert tr.train() == 0
+    assert (tr.step, len(tr.buffer)) == (150, 150)
+    assert tr.agent.num_updates == (150 - 40) // 4 == sac.updates_due(0, 150)
+    assert tr._lag is not None and 0 <= tr._lag <= 3  # the acting weights were at most a few updates old
+    rewards = tr.buffer.rewards[:150]
+    assert np.isfinite(rewards).all() and rewards.std() > 0  # real transitions, not placeholders
+    more = Trainer(TrainConfig(steps=230, checkpoint_every=100, log_every=50, collector="async"), sac,
+                   tmp_path / "run", resume=True)
+    assert more.step == 150 and more.train() == 0
+    assert more.agent.num_updates == sac.updates_due(0, 230) and len(more.buffer) == 230
+    steps = [c["step"] for c in json.loads((tmp_path / "run" / "curve.json").read_text())]
+    assert len(steps) == 4 and steps == sorted(steps) and steps[-1] <= 230  # one row per 50 steps, kept on resume
+
+
+def test_async_collector_reports_its_error(tmp_path):
+    """A collector that cannot build its env (place from a reach checkpoint that is not there) stops the run with
+    the collector's own message, not a hang."""
+    from hrl.errors import UserError
+    from hrl.sac import SACConfig
+    from hrl.train.collector import AsyncCollector
+    from hrl.train.config import TrainConfig
+    from hrl.sac import SACAgent
+
+    cfg = TrainConfig(option="place", steps=20, collector="async", reach_checkpoint=str(tmp_path / "none.pt"))
+    sac = SACConfig(hidden=(16, 16), torch_threads=1)
+    col = AsyncCollector(cfg, sac, SACAgent(52, 8, sac), 0, 0)
+    try:
+        with pytest.raises((UserError, RuntimeError), match="none.pt"):
+            col.get()
+    finally:
+        col.close()

@@ -46,6 +46,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "fine-tuning")
     p.add_argument("--object", default=None, help="fix the object (default: random per episode)")
     p.add_argument("--num-envs", type=int, default=None, help="envs stepped in parallel worker processes (default 1)")
+    p.add_argument("--collector", choices=("serial", "async"), default=None,
+                   help="serial (default): step and update in turn, deterministic, resumes bit for bit; async: a "
+                        "collector process steps the env with the newest weights while this one updates, the same "
+                        "updates per env step (about 1.25x faster on 2 cores; docs/PERFORMANCE.md)")
 
 
 def resolve(args: argparse.Namespace):
@@ -79,7 +83,7 @@ def resolve(args: argparse.Namespace):
     for key, val in (("steps", args.steps), ("reach_checkpoint", args.reach_checkpoint),
                      ("success_bonus", args.success_bonus), ("object", args.object),
                      ("num_envs", args.num_envs), ("init_from", args.init_from),
-                     ("place_checkpoint", args.place_checkpoint)):
+                     ("place_checkpoint", args.place_checkpoint), ("collector", args.collector)):
         if val is not None:
             train_d[key] = val
     if args.without_object:

@@ -10,6 +10,8 @@ from hrl.dataclass_io import from_dict
 from hrl.errors import UserError
 
 OPTIONS: tuple[str, ...] = ("reach", "place")
+#: Values of `TrainConfig.collector`.
+COLLECTORS: tuple[str, ...] = ("serial", "async")
 
 
 @dataclass(frozen=True)
@@ -72,6 +74,11 @@ class TrainConfig:
     (overlap; the same weights bit for bit). Off by default: on the 2-core machine here the
     inter-process wake-ups cost more than the one env step per update that the overlap hides
     (`hrl bench train`). More than one env always runs in worker processes."""
+    collector: str = "serial"
+    """How env steps and SAC updates share the machine. "serial" (the default): one process steps the env and
+    runs the updates in turn; deterministic, resumes bit for bit. "async": a collector process steps the env
+    with the newest actor weights while this process updates (`hrl.train.collector`), the same number of
+    updates per env step, enforced per chunk of `update_every` steps; not bit-for-bit reproducible."""
     log_every: int = 1_000
     """Env steps between TensorBoard scalar writes."""
 
@@ -88,6 +95,11 @@ class TrainConfig:
                              "it needs after_drop > 0")
         if self.option != "reach" and (self.after_drop or self.place_checkpoint):
             raise UserError("after_drop and place_checkpoint are reach settings (where a re-reach starts)")
+        if self.collector not in COLLECTORS:
+            raise UserError(f"unknown collector {self.collector!r}; choose one of {', '.join(COLLECTORS)}")
+        if self.collector == "async" and (self.num_envs != 1 or self.env_process):
+            raise UserError("collector 'async' steps one env in its own process: set num_envs 1 and "
+                            "env_process false, or use collector 'serial'")
         if min(self.steps, self.checkpoint_every, self.keep_checkpoints, self.num_envs) < 1:
             raise UserError("steps, checkpoint_every, keep_checkpoints and num_envs must be >= 1")
 

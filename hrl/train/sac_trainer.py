@@ -100,6 +100,7 @@ class Trainer:
         self.recent_success: deque[float] = deque(maxlen=20)
         self.recent_return: deque[float] = deque(maxlen=20)
         self.curve: list[dict[str, float]] = []
+        self._lag: Optional[int] = None
         newest = ckpt.newest(self.run_dir) if resume else None
         if newest is not None:
             self._resume(newest)
@@ -216,50 +217,12 @@ class Trainer:
     # ------------------------------------------------------------------ loop
     def train(self) -> int:
         """Run until cfg.steps env steps; returns 0, or EXIT_NAN after a non-finite loss."""
-        cfg, sac, n = self.cfg, self.sac, self.cfg.num_envs
-        obs, _ = self.env.reset(seed=episode_seed(cfg, self.episode))
-        ep_ret, ep_len = np.zeros(n), np.zeros(n, dtype=int)
-        t_last, s_last, u_count = time.perf_counter(), self.step, 0
-        bar = progress(total=cfg.steps, desc=f"train {cfg.option}", unit="step", initial=self.step)
+        cfg = self.cfg
+        self._t_last, self._s_last, self._u_count = time.perf_counter(), self.step, 0
+        self._bar = progress(total=cfg.steps, desc=f"train {cfg.option}" + (" (async)" if cfg.collector == "async"
+                                                                              else ""), unit="step", initial=self.step)
         try:
-            while self.step < cfg.steps:
-                if self.step < sac.learning_starts:
-                    actions = self.agent.random_act(n, self.rng)
-                else:
-                    actions = self.agent.act(obs)
-                # the workers step while this process runs the updates due (overlap); the updates
-                # see the transitions up to the previous step
-                self.env.step_async(actions)
-                prev, self.step = self.step, self.step + n
-                losses: dict[str, float] = {}
-                for _ in range(sac.updates_due(prev, self.step)):
-                    demo = self.demos.sample(sac.batch_size, self.rng) if sac.bc_weight > 0 and len(self.demos) else None
-                    losses = self.agent.update(self.buffer.sample(sac.batch_size, self.rng), demo)
-                    u_count += 1
-                next_obs, reward, terminated, truncated, info = self.env.step_wait()
-                reward = reward + cfg.success_bonus * terminated
-                done = terminated | truncated
-                real_next = next_obs.copy()  # the true last observation of episodes that ended
-                if done.any():
-                    real_next[done] = np.stack(info["final_obs"][done])
-                self.buffer.add_batch(obs, actions, reward, real_next, terminated, truncated)
-                self.agent.update_obs_stats(obs)
-                ep_ret += reward
-                ep_len += 1
-                for i in np.flatnonzero(done):
-                    self._end_episode(bool(terminated[i]), float(ep_ret[i]), int(ep_len[i]))
-                    ep_ret[i], ep_len[i] = 0.0, 0
-                obs = next_obs
-                if self.step // cfg.log_every != prev // cfg.log_every:
-                    now = time.perf_counter()
-                    sps, ups = (self.step - s_last) / (now - t_last), u_count / (now - t_last)
-                    t_last, s_last, u_count = now, self.step, 0
-                    self._log(losses, sps, ups)
-                    bar.set_postfix(sps=f"{sps:.0f}", success=f"{self._success():.0%}",
-                                    ret=f"{np.mean(self.recent_return) if self.recent_return else 0:.1f}")
-                if self.step // cfg.checkpoint_every != prev // cfg.checkpoint_every:
-                    self.save()
-                bar.update(n)
+            self._async_loop() if cfg.collector == "async" else self._serial_loop()
         except NonFiniteLossError as exc:
             last = ckpt.newest(self.run_dir)
             print(f"\ntraining stopped at step {self.step}: {exc}. The last good checkpoint is "
@@ -267,13 +230,97 @@ class Trainer:
                   "then --resume.", file=sys.stderr)
             return EXIT_NAN
         finally:
-            bar.close()
+            self._bar.close()
             self.writer.flush()
         final = self.save()
         ckpt.export_policy(final, self.run_dir / "policy.pt")
         write_text_atomic(self.run_dir / "curve.json", json.dumps(self.curve, indent=1))
         self.env.close()
         return 0
+
+    def _serial_loop(self) -> None:
+        """Act, step, store, update in one process (the vector env's workers step while the updates run)."""
+        cfg, sac, n = self.cfg, self.sac, self.cfg.num_envs
+        obs, _ = self.env.reset(seed=episode_seed(cfg, self.episode))
+        ep_ret, ep_len = np.zeros(n), np.zeros(n, dtype=int)
+        while self.step < cfg.steps:
+            if self.step < sac.learning_starts:
+                actions = self.agent.random_act(n, self.rng)
+            else:
+                actions = self.agent.act(obs)
+            # the workers step while this process runs the updates due (overlap); the updates
+            # see the transitions up to the previous step
+            self.env.step_async(actions)
+            prev, self.step = self.step, self.step + n
+            losses = self._update(prev)
+            next_obs, reward, terminated, truncated, info = self.env.step_wait()
+            reward = reward + cfg.success_bonus * terminated
+            done = terminated | truncated
+            real_next = next_obs.copy()  # the true last observation of episodes that ended
+            if done.any():
+                real_next[done] = np.stack(info["final_obs"][done])
+            self.buffer.add_batch(obs, actions, reward, real_next, terminated, truncated)
+            self.agent.update_obs_stats(obs)
+            ep_ret += reward
+            ep_len += 1
+            for i in np.flatnonzero(done):
+                self._end_episode(bool(terminated[i]), float(ep_ret[i]), int(ep_len[i]))
+                ep_ret[i], ep_len[i] = 0.0, 0
+            obs = next_obs
+            self._tick(prev, losses)
+
+    def _async_loop(self) -> None:
+        """Store the collector's chunks and run each chunk's updates while it collects the next
+        (`hrl.train.collector`); the updates due after S steps are the serial loop's."""
+        from hrl.train.collector import AsyncCollector
+
+        import torch
+
+        from hrl.parallel import default_workers
+
+        self.env.close()  # the collector process has its own
+        # the collector takes one core; the learner's intra-op threads get the rest
+        torch.set_num_threads(max(1, min(self.sac.torch_threads or torch.get_num_threads(), default_workers() - 1)))
+        col = AsyncCollector(self.cfg, self.sac, self.agent, self.step, self.episode)
+        try:
+            while self.step < self.cfg.steps:
+                chunk = col.get()
+                self.buffer.add_batch(chunk.obs, chunk.actions, chunk.rewards, chunk.next_obs, chunk.terminated,
+                                      chunk.truncated)
+                self.agent.update_obs_stats(chunk.obs)
+                prev, self.step = self.step, self.step + len(chunk)
+                for success, ret, length in chunk.ends:
+                    self._end_episode(success, ret, length)
+                losses = self._update(prev)
+                col.done_with_chunk(self.agent)  # the weights and the observation statistics, as they are now
+                if chunk.version >= 0:
+                    self._lag = self.agent.num_updates - chunk.version
+                self._tick(prev, losses)
+        finally:
+            col.close()
+
+    def _update(self, prev: int) -> dict[str, float]:
+        """The SAC updates due after the step counter went from `prev` to `self.step`; the last one's losses."""
+        sac, losses = self.sac, {}
+        for _ in range(sac.updates_due(prev, self.step)):
+            demo = self.demos.sample(sac.batch_size, self.rng) if sac.bc_weight > 0 and len(self.demos) else None
+            losses = self.agent.update(self.buffer.sample(sac.batch_size, self.rng), demo)
+            self._u_count += 1
+        return losses
+
+    def _tick(self, prev: int, losses: dict[str, float]) -> None:
+        """Scalars, progress bar and checkpoint when the step counter crossed their intervals since `prev`."""
+        cfg = self.cfg
+        if self.step // cfg.log_every != prev // cfg.log_every:
+            now = time.perf_counter()
+            sps, ups = (self.step - self._s_last) / (now - self._t_last), self._u_count / (now - self._t_last)
+            self._t_last, self._s_last, self._u_count = now, self.step, 0
+            self._log(losses, sps, ups)
+            self._bar.set_postfix(sps=f"{sps:.0f}", success=f"{self._success():.0%}",
+                                  ret=f"{np.mean(self.recent_return) if self.recent_return else 0:.1f}")
+        if self.step // cfg.checkpoint_every != prev // cfg.checkpoint_every:
+            self.save()
+        self._bar.update(self.step - prev)
 
     def _success(self) -> float:
         return float(np.mean(self.recent_success)) if self.recent_success else 0.0
@@ -292,8 +339,11 @@ class Trainer:
         self.writer.add_scalar("charts/success_rate_20", self._success(), self.step)
         self.writer.add_scalar("perf/env_steps_per_s", sps, self.step)
         self.writer.add_scalar("perf/updates_per_s", ups, self.step)
+        if self._lag is not None:  # collector "async": learner updates since the acting weights were published
+            self.writer.add_scalar("perf/policy_lag_updates", self._lag, self.step)
         self.curve.append({"step": self.step, "success_rate_20": self._success(),
-                           "return_20": float(np.mean(self.recent_return)) if self.recent_return else 0.0})
+                           "return_20": float(np.mean(self.recent_return)) if self.recent_return else 0.0,
+                           "steps_per_s": sps})
 
 
 def train(cfg: TrainConfig, sac: Optional[SACConfig] = None, run_dir: str | Path = "logs/run",
