@@ -12,13 +12,14 @@ _prepare()  # before anything imports mujoco or robosuite: the GL backend and a 
 from envs.layout import ACT_DIM, OBS_DIM, OBS_LAYOUT  # noqa: E402
 from envs.objects import GRASP, OBJECTS
 from envs.pick_place_env import PickPlaceEnv
-from envs.tasks import TASKS, Task, get_task, register_task
+from envs.tasks import TASKS, Task, get_task, register_scene, register_task, scene_class
 from envs.scene import CONTROL_FREQ, HORIZON, TORQUE_SCALE
 from envs.errors import UserError
 
 __all__ = [
     "ACT_DIM", "CONTROL_FREQ", "GRASP", "HORIZON", "OBJECTS", "OBS_DIM", "OBS_LAYOUT",
-    "PickPlaceEnv", "TASKS", "TORQUE_SCALE", "Task", "get_task", "register_task", "make", "make_vec", "validate",
+    "PickPlaceEnv", "TASKS", "TORQUE_SCALE", "Task", "get_task", "register_scene", "register_task", "make", "make_vec",
+    "validate",
 ]
 
 
@@ -49,8 +50,10 @@ def validate(task: str, object: Optional[str], overrides: dict[str, Any]) -> Non
     """Raise ValueError for an unknown task, object or override, naming the valid choices."""
     if task not in TASKS:
         raise UserError(f"unknown task {task!r}; choose one of {', '.join(TASKS)}")
-    if object is not None and object not in OBJECTS:
-        raise UserError(f"unknown object {object!r}; choose one of {', '.join(OBJECTS)} (or None for random)")
+    objects = scene_class(TASKS[task].scene).SCENE_OBJECTS
+    if object is not None and object not in objects:
+        raise UserError(f"unknown object {object!r} for the {task} task; choose one of {', '.join(objects)} "
+                        "(or None for random)")
     bad = sorted(set(overrides) - set(_OVERRIDES))
     if bad:
         raise UserError(f"unknown override(s) {', '.join(bad)}; valid overrides: {', '.join(_OVERRIDES)}")
@@ -70,4 +73,4 @@ def make(task: str, *, seed: Optional[int] = None, object: Optional[str] = None,
         ValueError: an unknown task, object or override, naming the valid choices.
     """
     validate(task, object, overrides)
-    return PickPlaceEnv(task, seed=seed, object=object, **overrides)
+    return scene_class(TASKS[task].scene)(task, seed=seed, object=object, **overrides)

@@ -68,10 +68,12 @@ def fast_reset(rs_env: Any) -> None:
     Kept, in robosuite's order: `sim.reset`, `_reset_internal` (robot pose noise, object placement,
     object choice: the same draws from `rs_env.rng`), `sim.forward`, `visualize`, `update_state`.
     """
+    from robosuite.environments.manipulation.lift import Lift
     from robosuite.environments.manipulation.pick_place import PickPlace
 
-    if rs_env.hard_reset or not isinstance(rs_env, PickPlace):
-        raise ValueError("fast_reset is for a soft-reset (hard_reset=False) PickPlace env; call rs_env.reset()")
+    if rs_env.hard_reset or not isinstance(rs_env, (PickPlace, Lift)):
+        raise ValueError("fast_reset is for a soft-reset (hard_reset=False) PickPlace or Lift env (their "
+                         "_setup_references only look up ids); call rs_env.reset()")
     robots = list(rs_env.robots)
     rs_env._setup_references = _noop  # instance attributes shadow the methods for this call only
     for robot in robots:
@@ -83,7 +85,8 @@ def fast_reset(rs_env: Any) -> None:
         del rs_env._setup_references
         for robot in robots:
             del robot._load_controller
-    rs_env.objects_in_bins[:] = 0
+    if isinstance(rs_env, PickPlace):
+        rs_env.objects_in_bins[:] = 0
     rs_env.sim.forward()
     rs_env._obs_cache = {}
     rs_env.visualize(vis_settings={vis: False for vis in rs_env._visualizations})

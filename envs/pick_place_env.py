@@ -110,7 +110,7 @@ class PickPlaceEnv(gym.Env):
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(OBS_DIM,), dtype=np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(ACT_DIM,), dtype=np.float32)
         #: The robosuite environment underneath; its `.sim` has the MuJoCo state.
-        self.robosuite = make_pick_place(object, seed, torque_scale, all_objects=self.task_spec.multi_object)
+        self.robosuite = self._make_robosuite(object, seed, torque_scale)
         #: The fast stepping path (`envs.fast`): the same trajectory as robosuite's step and soft
         #: reset, bit for bit, at about 3.7x the speed. fast=False steps through robosuite itself.
         self.fast = fast
@@ -122,7 +122,7 @@ class PickPlaceEnv(gym.Env):
         self._object_rng = np.random.default_rng(None if seed is None else [seed, 7])
         self._setup_refs()
         #: robosuite object index (its object_id and target bin) of each object of a multi-object task.
-        self._task_ids: tuple[int, ...] = tuple(objs.OBJECTS.index(o) for o in (self.task_spec.objects or ()))
+        self._task_ids: tuple[int, ...] = tuple(self.object_index(o) for o in (self.task_spec.objects or ()))
         self._active: int = self._task_ids[0] if self._task_ids else 0
         #: robosuite's home pose of the arm (rad), for info["home_error"] in multi-object tasks
         self._q_home = np.asarray(self.robosuite.robots[0].init_qpos, dtype=np.float64)
@@ -141,8 +141,22 @@ class PickPlaceEnv(gym.Env):
         self._gripper_qvel_idx = np.asarray(robot._ref_gripper_joint_vel_indexes["right"])
         self._arm_act_idx = np.asarray(robot._ref_arm_joint_actuator_indexes)
         self._finger_act_idx = np.asarray(robot._ref_joint_gripper_actuator_indexes["right"])
-        self._bin_base_z = float(rs.bin2_pos[2])
         self._base_xy = np.array(self.data.xpos[self.model.body(robot.robot_model.root_body).id][:2])
+        self._setup_scene()
+
+    # ------------------------------------------------------------------ the scene (robosuite PickPlace)
+    #: The objects robosuite's scene can hold, in its index order (its object_id and target bin).
+    SCENE_OBJECTS: tuple[str, ...] = objs.OBJECTS
+
+    def _make_robosuite(self, object: Optional[str], seed: Optional[int], torque_scale: float) -> Any:
+        """The robosuite environment underneath (`envs.scene.make_pick_place`)."""
+        return make_pick_place(object, seed, torque_scale, all_objects=self.task_spec.multi_object)
+
+    def _setup_scene(self) -> None:
+        """The bins, the strict criterion and the release points of robosuite's PickPlace."""
+        rs = self.robosuite
+        #: z (m) of the surface the objects start on: below it by FLOOR_DROP, an object is on the floor.
+        self._bin_base_z = float(rs.bin2_pos[2])
         #: Centres (x, y) of the left (pick) and right (place) bins and the inner half-extents of a bin (m).
         self.bin1_xy = np.asarray(rs.bin1_pos[:2], dtype=np.float64)
         self.bin2_xy = np.asarray(rs.bin2_pos[:2], dtype=np.float64)
@@ -152,6 +166,29 @@ class PickPlaceEnv(gym.Env):
         #: P_place per object (robosuite's index), from the objects', gripper's and bin's collision geometry
         #: (`envs.place_goal`).
         self.p_places: tuple[np.ndarray, ...] = self._release_points()
+
+    def _object_model(self, i: int) -> Any:
+        """robosuite's object `i` (a MujocoObject: its contact geoms, root body)."""
+        return self.robosuite.objects[i]
+
+    def _object_body(self, i: int) -> int:
+        """MuJoCo body id of object `i`."""
+        rs = self.robosuite
+        return int(rs.obj_body_id[rs.objects[i].name])
+
+    def _episode_object(self) -> int:
+        """The index of the object a single-object episode is about (robosuite's object_id)."""
+        return int(self.robosuite.object_id)
+
+    def _draw_object(self) -> None:
+        """Before a reset of a single-object task without a fixed object: draw the episode's object."""
+        self.robosuite.object_id = int(self._object_rng.integers(len(self.SCENE_OBJECTS)))
+
+    def _object_grasp_yaw(self) -> float:
+        """World yaw (rad) of the fingers' closing axis for the selected object, before `grasp_yaw`'s
+        directed choice (`envs.objects.grasp_yaw`: beside the walls of `grasp_bin_xy`)."""
+        return objs.grasp_yaw(self.object_name, self.object_yaw(), self.p_pick()[:2], self.grasp_bin_xy(),
+                              self.bin_half)
 
     def _release_points(self) -> tuple[np.ndarray, ...]:
         rs, m = self.robosuite, self.model
@@ -167,11 +204,11 @@ class PickPlaceEnv(gym.Env):
 
     def _setup_object(self) -> None:
         rs = self.robosuite
-        i = self._active if self.task_spec.multi_object else int(rs.object_id)
-        self.object_name: str = objs.OBJECTS[i]
+        i = self._active if self.task_spec.multi_object else self._episode_object()
+        self.object_name: str = self.SCENE_OBJECTS[i]
         self.target_bin: int = i
-        self._obj_body = rs.obj_body_id[rs.objects[i].name]
-        self._obj_model = rs.objects[i]
+        self._obj_body = self._object_body(i)
+        self._obj_model = self._object_model(i)
         #: P_place (3,), m: the selected object's release point (`envs.place_goal`).
         self.p_place = self.p_places[i]
 
@@ -188,7 +225,7 @@ class PickPlaceEnv(gym.Env):
         if name not in self.objects:
             raise UserError(f"object {name!r} is not in the {self.task} task; its objects: {', '.join(self.objects)}")
         if self.task_spec.multi_object:
-            self._active = objs.OBJECTS.index(name)
+            self._active = self.object_index(name)
             self._setup_object()
         if not self._needs_reset:
             obs = self.observe()
@@ -196,12 +233,12 @@ class PickPlaceEnv(gym.Env):
 
     def object_index(self, name: str) -> int:
         """robosuite's index of object `name` (its object_id and target bin)."""
-        return objs.OBJECTS.index(name)
+        return self.SCENE_OBJECTS.index(name)
 
     def placed_objects(self) -> dict[str, bool]:
         """The strict criterion (`envs.placement`) for each object of this episode: in its quarter of the right
         bin, out of the hand (no gripper contact, fingers open or hand away) and at rest."""
-        return {o: self._placement.placed(self.data, objs.OBJECTS.index(o)) for o in self.objects}
+        return {o: self._placement.placed(self.data, self.object_index(o)) for o in self.objects}
 
     def all_placed(self) -> bool:
         """Every object of the task placed (the strict criterion)."""
@@ -211,33 +248,33 @@ class PickPlaceEnv(gym.Env):
         """robosuite's own per-object check (`_check_success` fills `objects_in_bins`): each object of this episode
         in its bin, with the grip site more than 4.24 cm from its body origin. Reported beside the strict criterion;
         it passes a milk or cereal box still held low in its quarter."""
-        return {o: self._placement.robosuite_placed(objs.OBJECTS.index(o)) for o in self.objects}
+        return {o: self._placement.robosuite_placed(self.object_index(o)) for o in self.objects}
 
     def robosuite_success(self) -> bool:
         """robosuite's own success check: `_check_success()` itself for the four-object task, its per-object check
         over the episode's objects otherwise (the others are out of the scene)."""
-        if self.task_spec.multi_object and len(self.objects) == len(objs.OBJECTS):
+        if self.task_spec.multi_object and len(self.objects) == len(self.SCENE_OBJECTS):
             return bool(self.robosuite._check_success())
         return all(self.robosuite_placed_objects().values())
 
     def placement(self, name: Optional[str] = None) -> Placement:
         """Every part of the strict criterion for object `name` (default: the selected one), with robosuite's check."""
-        return self._placement.evaluate(self.data, objs.OBJECTS.index(name or self.object_name))
+        return self._placement.evaluate(self.data, self.object_index(name or self.object_name))
 
     def fingers_on(self, name: Optional[str] = None) -> bool:
         """Whether any gripper geom (hand, fingers, pads) touches object `name` (default: the selected one) now."""
-        return self._placement.touching(self.data, objs.OBJECTS.index(name or self.object_name))
+        return self._placement.touching(self.data, self.object_index(name or self.object_name))
 
     def held_objects(self) -> dict[str, bool]:
         """robosuite's grasp check for each object of this episode."""
         rs = self.robosuite
         g = rs.robots[0].gripper["right"]
-        return {o: bool(rs._check_grasp(gripper=g, object_geoms=rs.objects[objs.OBJECTS.index(o)]))
+        return {o: bool(rs._check_grasp(gripper=g, object_geoms=self._object_model(self.object_index(o))))
                 for o in self.objects}
 
     def object_pose(self, name: str) -> np.ndarray:
         """(7,) object `name`'s body position (m) and orientation quaternion (x, y, z, w)."""
-        b = self.robosuite.obj_body_id[self.robosuite.objects[objs.OBJECTS.index(name)].name]
+        b = self._object_body(self.object_index(name))
         return np.concatenate([self.data.xpos[b], _xyzw(self.data.xquat[b])])
 
     # ------------------------------------------------------------------ state
@@ -275,8 +312,7 @@ class PickPlaceEnv(gym.Env):
         beside the walls of `grasp_bin_xy`; with `full_turn_yaw`, the one of it and its half turn that
         `envs.objects.directed_yaw` picks, with `turn_reference` and `wrist_feasible_yaw` for the
         hand's pose at the episode's start: from home that is the home reference)."""
-        g = objs.grasp_yaw(self.object_name, self.object_yaw(), self.p_pick()[:2], self.grasp_bin_xy(),
-                           self.bin_half)
+        g = self._object_grasp_yaw()
         if not self.full_turn_yaw:
             return g
         return objs.wrist_feasible_yaw(objs.directed_yaw(g, objs.turn_reference(self._start_yaw)),
@@ -382,7 +418,7 @@ class PickPlaceEnv(gym.Env):
             if self.task_spec.multi_object:
                 self.select(object)
             else:
-                self.robosuite.object_id = objs.OBJECTS.index(object)
+                self.robosuite.object_id = self.object_index(object)
                 self._setup_object()
         sim = self.robosuite.sim
         sim.set_state_from_flattened(np.asarray(state, dtype=np.float64))
@@ -458,7 +494,7 @@ class PickPlaceEnv(gym.Env):
         tries = self.max_start_tries if produced and (not held_start or self.require_held) else 1
         for _ in range(tries):
             if self.fixed_object is None and not self.task_spec.multi_object:
-                self.robosuite.object_id = int(self._object_rng.integers(len(objs.OBJECTS)))
+                self._draw_object()
             if self._fast is not None:
                 fast_reset(self.robosuite)
             else:
@@ -496,7 +532,7 @@ class PickPlaceEnv(gym.Env):
     def _clear_other_objects(self) -> None:
         """Move the objects that are not in the task out of the scene, as robosuite's single-object modes do."""
         rs = self.robosuite
-        others = [rs.objects[i].name for i in range(len(objs.OBJECTS)) if i not in self._task_ids]
+        others = [rs.objects[i].name for i in range(len(self.SCENE_OBJECTS)) if i not in self._task_ids]
         if others:
             rs.clear_objects(others)
             rs.sim.forward()

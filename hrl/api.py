@@ -27,14 +27,16 @@ MANAGERS: tuple[str, ...] = ("fixed", "retry", "learned")
 
 
 def resolve_options(reach_checkpoint: Optional[str] = None, place_checkpoint: Optional[str] = None,
-                    reach_recovery_checkpoint: Optional[str] = None, scripted: bool = False
+                    reach_recovery_checkpoint: Optional[str] = None, scripted: bool = False, task: Any = None
                     ) -> tuple[Optional[Path], Optional[Path], Optional[Path]]:
-    """(reach, place, recovery reach) checkpoints: the given ones, else the shipped ones (`hrl.defaults`); None is the
-    scripted controller (`scripted`), and for the recovery reach also "none" (the reach policy for every reach)."""
+    """(reach, place, recovery reach) checkpoints: the given ones, else the shipped ones (`hrl.defaults`: the task's
+    own where it declares them, `Task.shipped`); None is the scripted controller (`scripted`), and for the recovery
+    reach also "none" (the reach policy for every reach)."""
     from hrl.defaults import resolve_checkpoint, resolve_recovery
 
-    return (resolve_checkpoint("reach", reach_checkpoint, scripted), resolve_checkpoint("place", place_checkpoint, scripted),
-            resolve_recovery(reach_recovery_checkpoint, reach_checkpoint, scripted))
+    return (resolve_checkpoint("reach", reach_checkpoint, scripted, task),
+            resolve_checkpoint("place", place_checkpoint, scripted, task),
+            resolve_recovery(reach_recovery_checkpoint, reach_checkpoint, scripted, task))
 
 
 def build_manager(name: str, task: Any, env: Any, options: Sequence[Any], manager_checkpoint: Optional[str] = None
@@ -246,7 +248,7 @@ def run(task: str = "pick_place", manager: str = "fixed", episodes: int = 20, se
         manager_checkpoint = shipped_manager_checkpoint(spec)
     perturbations = parse_perturbs(list(perturb))  # a bad value is a ValueError that names the valid forms
     reach_ck, place_ck, recovery_ck = resolve_options(reach_checkpoint, place_checkpoint, reach_recovery_checkpoint,
-                                                      scripted)
+                                                      scripted, spec)
     # a bad checkpoint fails here, before any env is built
     task_options(spec, reach_ck, place_ck, recovery_ck, learned=manager == "learned")
     if manager == "learned":
@@ -349,7 +351,7 @@ class Hooks:
 def evaluate_option(option: str, checkpoint: Optional[str], episodes: int, seed: int, *,
                     reach_checkpoint: Optional[str] = None, object: Optional[str] = None,
                     log_mcap: Optional[str] = None, num_envs: int = 1, after_drop: float = 0.0,
-                    place_checkpoint: Optional[str] = None) -> dict[str, Any]:
+                    place_checkpoint: Optional[str] = None, task: Optional[str] = None) -> dict[str, Any]:
     """Deterministic evaluation of an option policy (`checkpoint` None: the scripted controller): Eq. 20 for reach;
     Eq. 21, placed and drops for place; overall and per object, with the failed episodes' seeds. The dict that
     `hrl eval-option --json` writes."""
@@ -367,7 +369,8 @@ def evaluate_option(option: str, checkpoint: Optional[str], episodes: int, seed:
     if not 0.0 <= after_drop <= 1.0:
         raise UserError(f"--after-drop must be a probability in [0, 1], got {after_drop}")
     res = evaluate_checkpoint(option, checkpoint, episodes, seed, reach_checkpoint, object, log_mcap=log_mcap,
-                              num_envs=num_envs, after_drop=after_drop, place_checkpoint=place_checkpoint)
+                              num_envs=num_envs, after_drop=after_drop, place_checkpoint=place_checkpoint,
+                              task=task)
     res["provenance"] = provenance({option: checkpoint, "reach_for_starts": reach_checkpoint,
                                     "place_before_drop": place_checkpoint})
     return res

@@ -32,8 +32,20 @@ def shown(path: Optional[Path]) -> str:
         return Path(path).name
 
 
-def resolve_checkpoint(option: str, given: Optional[str], scripted: bool) -> Optional[Path]:
-    """The checkpoint to run for `option`: the given one, else the shipped one; None means scripted.
+def task_shipped(task: Any, option: str) -> tuple[bool, Optional[Path]]:
+    """(whether `task` declares its own shipped options, the file it names for `option`): a task with
+    `Task.shipped` (Lift) runs its own trained policies, or the scripted controller where it names none or the file
+    is not there; (False, None) for the PickPlace family, which uses `SHIPPED`."""
+    own = getattr(task, "shipped", None)
+    if own is None:
+        return False, None
+    name = own.get(option)
+    return True, (ASSETS / name if name is not None and (ASSETS / name).is_file() else None)
+
+
+def resolve_checkpoint(option: str, given: Optional[str], scripted: bool, task: Any = None) -> Optional[Path]:
+    """The checkpoint to run for `option`: the given one, else the shipped one (the task's own where it declares
+    them, `task_shipped`); None means scripted.
 
     Raises FileNotFoundError with what to do when there is neither and `scripted` is False.
     """
@@ -44,6 +56,9 @@ def resolve_checkpoint(option: str, given: Optional[str], scripted: bool) -> Opt
         if not p.is_file():
             raise FileNotFoundError(f"--{option}-checkpoint {given} does not exist")
         return p
+    own, path = task_shipped(task, option)
+    if own:
+        return path
     if SHIPPED[option].is_file():
         return SHIPPED[option]
     raise FileNotFoundError(
@@ -52,7 +67,8 @@ def resolve_checkpoint(option: str, given: Optional[str], scripted: bool) -> Opt
     )
 
 
-def resolve_recovery(given: Optional[str], reach_given: Optional[str], scripted: bool) -> Optional[Path]:
+def resolve_recovery(given: Optional[str], reach_given: Optional[str], scripted: bool, task: Any = None
+                     ) -> Optional[Path]:
     """The reach policy for re-reaches that start away from home (`options.ByStartPose`), or None (the
     reach policy for every reach): the given one ('none' for None), else the shipped one unless
     the reach is scripted or given (a reach of one's own runs every reach). A recovery reach given
@@ -66,6 +82,8 @@ def resolve_recovery(given: Optional[str], reach_given: Optional[str], scripted:
         if not p.is_file():
             raise FileNotFoundError(f"--reach-recovery-checkpoint {given} does not exist")
         return p
+    if task_shipped(task, "reach_recovery")[0]:
+        return task_shipped(task, "reach_recovery")[1]
     if scripted or reach_given is not None or not SHIPPED["reach_recovery"].is_file():
         return None
     return SHIPPED["reach_recovery"]

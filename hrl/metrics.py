@@ -113,13 +113,14 @@ def _columns(rows: Sequence[dict[str, Any]]) -> list[tuple[str, str]]:
         (h, k) for h, k in OUTCOME_KEYS if k in keys or k == "object_placed"]
 
 
-def format_table(rows: Sequence[dict[str, Any]]) -> str:
-    """A plain-text table: one row per manager summary, then one per (manager, object)."""
+def format_table(rows: Sequence[dict[str, Any]],
+                 placed: str = "in its quarter, out of the hand, at rest: the strict criterion") -> str:
+    """A plain-text table: one row per manager summary, then one per (manager, object); `placed` says what the
+    placed column means (the task's `Task.success_text`)."""
     cols = _columns(rows)
     w = [max(8, len(h) + 1) for h, _ in cols]
     head = f"{'manager':<10}{'episodes':>9}" + "".join(f"{h:>{n}}" for (h, _), n in zip(cols, w)) + f"{'steps':>8}{'switch':>8}{'ep/s':>7}"
-    sub = ("          (reach = Eq. 20, place = Eq. 21, placed = in its quarter, out of the hand, at rest: the strict "
-           "criterion; rs check = robosuite's own)")
+    sub = f"          (reach = Eq. 20, place = Eq. 21, placed = {placed}; rs check = robosuite's own)"
     lines = [head, sub, "-" * len(head)]
     for s in rows:
         r = s["rates"]

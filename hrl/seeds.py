@@ -17,9 +17,11 @@ TRIAL_STRIDE: int = 1_000_000
 TABLE_OFFSETS: dict[str, int] = {"table1_reach": 0, "table2_fixed": 100_000, "learned_nominal": 100_000,
                                  "learned_drop03": 200_000}
 #: The validation seeds for choosing what ships (first reset seed of each set, as the commands take them).
-VALIDATION: dict[str, int] = {"reach": 0, "pipeline": 20_000, "pipeline_drop": 10_000, "manager_eval": 40_000_000}
+VALIDATION: dict[str, int] = {"reach": 0, "pipeline": 20_000, "pipeline_drop": 10_000, "manager_eval": 40_000_000,
+                               "lift": 50_000}
 """manager_eval: the learned manager's evaluations during its training (`hrl train-manager`: best.pt, the early stop),
-far above its training episodes' seeds (seed + copy + num_envs * episode)."""
+far above its training episodes' seeds (seed + copy + num_envs * episode). lift: the Lift family's reach and pipeline
+(`hrl eval-option reach --task lift_reach --seed 50000`, `hrl run --task lift --seed 50000`)."""
 
 
 #: Test seeds of the multi-object tables (issue 17), above every trial's block: the fixed and learned rows of a
@@ -67,3 +69,14 @@ SCRIPTED_PLACE_BASE: int = TEST_BASE + 70 * TRIAL_STRIDE
 def scripted_place_seed(obj: str) -> int:
     """The `--seed` of the scripted place's feasibility row for object `obj` (eval-option adds its own offset)."""
     return SCRIPTED_PLACE_BASE + PER_OBJECT_OFFSETS[obj]
+
+
+#: Test seeds of the Lift family (issue 26), above the per-object block: the scripted pipeline, the trained reach's
+#: Eq. 20 table (`hrl eval-option reach --task lift_reach --seed`) and the fixed pipeline with that reach.
+LIFT_BASE: int = TEST_BASE + 70 * TRIAL_STRIDE
+LIFT_OFFSETS: dict[str, int] = {"scripted": 0, "reach": 100_000, "fixed": 200_000}
+
+
+def lift_seed(table: str) -> int:
+    """The first reset seed of a Lift table."""
+    return LIFT_BASE + LIFT_OFFSETS[table]

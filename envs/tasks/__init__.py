@@ -110,6 +110,11 @@ class Task:
         gripper: the gripper action (Eq. 11) of every step, whatever the policy's eighth action says; None: the
             policy's. `place` holds it at the grasp's +0.5, so that the object cannot leave the hand before Eq. 21
             (the release option opens it); the place option does the same inside the pipeline.
+        scene: the robosuite scene and the env class on it (`SCENES`): "pick_place" (`envs.PickPlaceEnv`) or one
+            added with `register_scene` ("lift": `envs.lift.LiftEnv`).
+        success_text: what `success` means, for the tables' legend.
+        shipped: the trained option policies `hrl run --task` uses by default, as option -> file in hrl/assets (None
+            for an option: its scripted controller); None: the PickPlace family's (`hrl.defaults.SHIPPED`).
     """
 
     name: str
@@ -127,11 +132,17 @@ class Task:
     reward_terms: tuple[str, ...] = ("r_x", "r_y", "r_z", "r_energy")
     description: str = ""
     gripper: Optional[float] = None
+    scene: str = "pick_place"
+    shipped: Optional[Mapping[str, Optional[str]]] = None
+    success_text: str = "in its quarter, out of the hand, at rest: the strict criterion"
 
     def __post_init__(self) -> None:
         if self.start not in STARTS:
             raise ValueError(f"task {self.name!r}: start must be one of {STARTS}, got {self.start!r}")
-        if self.objects is not None:
+        if self.scene not in SCENES:
+            raise ValueError(f"task {self.name!r}: unknown scene {self.scene!r}; register it first with "
+                             f"envs.tasks.register_scene (known: {', '.join(SCENES)})")
+        if self.objects is not None and self.scene == "pick_place":
             bad = [o for o in self.objects if o not in ALL_OBJECTS]
             if bad or not self.objects or len(set(self.objects)) != len(self.objects):
                 raise ValueError(f"task {self.name!r}: objects must be distinct names from {ALL_OBJECTS}, "
@@ -152,6 +163,26 @@ PICK_PLACE_HORIZON: int = 700
 SORT_STEPS_PER_OBJECT: int = 1400
 
 TASKS: dict[str, Task] = {}
+
+#: Scenes: name -> "module:Class" of the env class on it (imported when an env is made, so that a task module
+#: can name a scene whose env imports this package).
+SCENES: dict[str, str] = {"pick_place": "envs.pick_place_env:PickPlaceEnv"}
+
+
+def register_scene(name: str, env_class: str) -> None:
+    """Add scene `name`, whose envs are `env_class` ("module:Class", a `PickPlaceEnv` subclass: `envs.lift`)."""
+    if ":" not in env_class:
+        raise ValueError(f"scene {name!r}: env_class must be 'module:Class', got {env_class!r}")
+    SCENES[name] = env_class
+
+
+def scene_class(name: str) -> type:
+    """The env class of scene `name` (`SCENES`)."""
+    import importlib
+
+    module, cls = SCENES[name].split(":")
+    return getattr(importlib.import_module(module), cls)
+
 
 
 def register_task(task: Task, *, replace: bool = False) -> Task:

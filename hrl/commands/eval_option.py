@@ -38,6 +38,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--num-envs", type=int, default=None, metavar="N",
                    help="run the episodes in N worker processes, each with its own env and policy; the same results "
                         "as 1 (default: one per core)")
+    p.add_argument("--task", default=None, metavar="TASK",
+                   help="evaluate on this task's env (default: the option's own, reach or place on PickPlace; "
+                        "lift_reach: a reach on robosuite's Lift table)")
     p.add_argument("--json", default=None, metavar="FILE", help="also write the results as JSON")
     p.add_argument("--log-mcap", default=None, metavar="DIR", help="write each episode as DIR/ep_NNNNNN.mcap")
 
@@ -56,7 +59,7 @@ def main(args: argparse.Namespace) -> int:
         num_envs = default_workers()
     res = api.evaluate_option(args.option, ck, args.episodes, args.seed, reach_checkpoint=args.reach_checkpoint,
                               object=args.object, log_mcap=args.log_mcap, num_envs=num_envs,
-                              after_drop=args.after_drop, place_checkpoint=args.place_checkpoint)
+                              after_drop=args.after_drop, place_checkpoint=args.place_checkpoint, task=args.task)
     for k, v in res.items():
         if k in ("per_object", "provenance"):  # per object below; provenance in --json
             continue

@@ -93,7 +93,7 @@ def main(args: argparse.Namespace) -> int:
     manager_ck = args.manager_checkpoint or (api.shipped_manager_checkpoint(task) if "learned" in managers else None)
     perturbations = parse_perturbs(args.perturb)  # a bad value is a ValueError that names the valid forms
     reach_ck, place_ck, recovery_ck = api.resolve_options(args.reach_checkpoint, args.place_checkpoint,
-                                                          args.reach_recovery_checkpoint, args.scripted)
+                                                          args.reach_recovery_checkpoint, args.scripted, task)
     print(f"options: reach={shown(reach_ck)}"
           + (f" (away from home: {shown(recovery_ck)})" if recovery_ck is not None else "")
           + f", place={shown(place_ck)}"
@@ -108,7 +108,7 @@ def main(args: argparse.Namespace) -> int:
                          dataset_format=args.format, dataset_only=args.dataset_only,
                          append=args.append)
                  for name in managers]
-    print(format_table(summaries))
+    print(format_table(summaries, task.success_text))
     if args.json:
         out = summaries[0] if len(summaries) == 1 else summaries
         write_text_atomic(args.json, json.dumps(out, indent=2))

@@ -46,6 +46,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "fine-tuning")
     p.add_argument("--object", default=None, help="fix the object (default: random per episode)")
     p.add_argument("--num-envs", type=int, default=None, help="envs stepped in parallel worker processes (default 1)")
+    p.add_argument("--task", default=None, metavar="TASK",
+                   help="train on this task's env (default: the option's own, reach or place on robosuite's "
+                        "PickPlace; lift_reach: a reach on robosuite's Lift table)")
     p.add_argument("--collector", choices=("serial", "async"), default=None,
                    help="serial (default): step and update in turn, deterministic, resumes bit for bit; async: a "
                         "collector process steps the env with the newest weights while this one updates, the same "
@@ -83,7 +86,8 @@ def resolve(args: argparse.Namespace):
     for key, val in (("steps", args.steps), ("reach_checkpoint", args.reach_checkpoint),
                      ("success_bonus", args.success_bonus), ("object", args.object),
                      ("num_envs", args.num_envs), ("init_from", args.init_from),
-                     ("place_checkpoint", args.place_checkpoint), ("collector", args.collector)):
+                     ("place_checkpoint", args.place_checkpoint), ("collector", args.collector),
+                     ("task", args.task)):
         if val is not None:
             train_d[key] = val
     if args.without_object:
@@ -111,7 +115,7 @@ def main(args: argparse.Namespace) -> int:
     from hrl.recipes import beyond_paper
 
     tc, sc = resolve(args)
-    run_dir = args.run_dir or f"logs/{tc.option}/seed{tc.seed}"
+    run_dir = args.run_dir or f"logs/{tc.task or tc.option}/seed{tc.seed}"
     added = beyond_paper(tc.to_dict(), sc.to_dict())
     print(f"training {tc.option} (recipe {tc.recipe}) for {tc.steps} env steps into {run_dir} "
           f"(tensorboard --logdir {run_dir})")

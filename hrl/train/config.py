@@ -20,6 +20,9 @@ class TrainConfig:
 
     option: str = "reach"
     """Which option to train: "reach" (task reach) or "place" (task place)."""
+    task: Optional[str] = None
+    """The task (`envs.tasks`) whose env the option trains and is evaluated on; None: the option's own, "reach" or
+    "place" on robosuite's PickPlace. "lift_reach" trains a reach on robosuite's Lift table."""
     recipe: str = ""
     """Name of the packaged recipe (`hrl.recipes`) this config was resolved from; "" when built directly."""
     steps: int = 300_000
@@ -86,6 +89,16 @@ class TrainConfig:
         if self.option not in OPTIONS:
             raise UserError(f"unknown option {self.option!r}; choose one of {', '.join(OPTIONS)}")
         from envs.rewards import check_yaw_shape
+
+        if self.task is not None:
+            from envs.tasks import TASKS
+
+            if self.task not in TASKS:
+                raise UserError(f"unknown task {self.task!r}; choose one of {', '.join(TASKS)}")
+            if self.option not in TASKS[self.task].options:
+                raise UserError(f"the {self.task} task runs the options {', '.join(TASKS[self.task].options)}, not "
+                                f"{self.option}; train {self.option} on a task of its own (e.g. "
+                                f"{'lift_reach' if self.option == 'reach' else 'place'})")
 
         check_yaw_shape(self.yaw_shape)
         if not 0.0 <= self.after_drop <= 1.0:

@@ -127,7 +127,7 @@ class EvalSession:
 def evaluate_checkpoint(option: str, checkpoint: Optional[str | Path], episodes: int, seed: int,
                         reach_checkpoint: Optional[str] = None, object: Optional[str] = None,
                         log_mcap: Optional[str] = None, num_envs: int = 1, after_drop: float = 0.0,
-                        place_checkpoint: Optional[str] = None) -> dict[str, Any]:
+                        place_checkpoint: Optional[str] = None, task: Optional[str] = None) -> dict[str, Any]:
     """Evaluate an option checkpoint (or the scripted controller when `checkpoint` is None) on reset seeds
     EVAL_SEED_OFFSET + seed + 0, 1, ...
 
@@ -141,7 +141,7 @@ def evaluate_checkpoint(option: str, checkpoint: Optional[str | Path], episodes:
     from hrl.parallel import map_in_workers
 
     cfg = TrainConfig(option=option, seed=seed, reach_checkpoint=reach_checkpoint, object=object,
-                      after_drop=after_drop, place_checkpoint=place_checkpoint)
+                      after_drop=after_drop, place_checkpoint=place_checkpoint, task=task)
     meta = {"manager": f"eval-option {option}", "checkpoints": {option: file_digest(checkpoint)}}
     tally = Tally(option)
     n = min(num_envs, episodes)
@@ -166,4 +166,6 @@ def evaluate_checkpoint(option: str, checkpoint: Optional[str | Path], episodes:
     if n > 1:
         result["num_envs"] = n
     result["checkpoint"] = str(checkpoint) if checkpoint else "scripted"
+    if task is not None:
+        result["task"] = task
     return result

@@ -49,7 +49,7 @@ def make_option_env(cfg: TrainConfig) -> Any:
     """A single env for `cfg.option` (see `option_env_kwargs`)."""
     import envs
 
-    return envs.make(cfg.option, **option_env_kwargs(cfg))
+    return envs.make(cfg.task or cfg.option, **option_env_kwargs(cfg))
 
 
 def make_option_vec(cfg: TrainConfig, num_envs: int) -> Any:
@@ -59,8 +59,9 @@ def make_option_vec(cfg: TrainConfig, num_envs: int) -> Any:
 
     if num_envs == 1 and not cfg.env_process:
         kw = option_env_kwargs(cfg)
-        return _SyncSplitStep([lambda: envs.make(cfg.option, **kw)], autoreset_mode=gym.vector.AutoresetMode.SAME_STEP)
-    return envs.make_vec(cfg.option, num_envs=num_envs, **option_env_kwargs(cfg))
+        return _SyncSplitStep([lambda: envs.make(cfg.task or cfg.option, **kw)],
+                              autoreset_mode=gym.vector.AutoresetMode.SAME_STEP)
+    return envs.make_vec(cfg.task or cfg.option, num_envs=num_envs, **option_env_kwargs(cfg))
 
 
 class _SyncSplitStep(gym.vector.SyncVectorEnv):
