@@ -20,6 +20,7 @@ loop (`collector="serial"`) is, and resumes bit for bit.
 
 from __future__ import annotations
 
+import os
 import queue as queue_mod
 import traceback
 from dataclasses import dataclass, field
@@ -112,6 +113,7 @@ def _collect_loop(cfg: Any, sac: Any, dims: tuple[int, int], start: tuple[int, i
     from hrl.train.sac_trainer import episode_seed, make_option_vec
 
     torch.set_num_threads(1)
+    parent = os.getppid()
     obs_dim, act_dim = dims
     actor = Actor(obs_dim, act_dim, sac.hidden)
     rms = RunningMeanStd(obs_dim, clip=sac.obs_clip)
@@ -125,7 +127,7 @@ def _collect_loop(cfg: Any, sac: Any, dims: tuple[int, int], start: tuple[int, i
         have, ret, length = -1, 0.0, 0
         while step < cfg.steps:
             while not credits.acquire(timeout=POLL_S):
-                if stop.is_set():
+                if stop.is_set() or os.getppid() != parent:  # stopped, or the learner died (kill -9)
                     return
             if stop.is_set():
                 return
