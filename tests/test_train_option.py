@@ -224,3 +224,45 @@ def test_async_collector_reports_its_error(tmp_path):
             col.get()
     finally:
         col.close()
+
+
+def test_async_collector_exits_when_its_learner_is_killed(tmp_path):
+    """kill -9 of the training process must not leave its collector process behind."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    script = tmp_path / "learner.py"
+    script.write_text(
+        "import sys, time\n"
+        "from hrl.sac import SACAgent, SACConfig\n"
+        "from hrl.train.collector import AsyncCollector\n"
+        "from hrl.train.config import TrainConfig\n"
+        "if __name__ == '__main__':\n"
+        "    sac = SACConfig(hidden=(16, 16), torch_threads=1)\n"
+        "    col = AsyncCollector(TrainConfig(steps=10**6, collector='async'), sac, SACAgent(52, 8, sac), 0, 0)\n"
+        "    col.get()\n"
+        "    print(col.proc.pid, flush=True)\n"
+        "    time.sleep(600)\n")
+    p = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True,
+                         env=dict(os.environ, OMP_NUM_THREADS="1"))
+    child = int(p.stdout.readline())
+    os.kill(child, 0)  # the collector is running
+    p.send_signal(signal.SIGKILL)
+    p.wait()
+    deadline = time.time() + 20
+    while time.time() < deadline:
+        try:
+            os.kill(child, 0)
+        except ProcessLookupError:
+            break
+        try:  # reap it if it was re-parented to us (a container without init)
+            os.waitpid(child, os.WNOHANG)
+        except ChildProcessError:
+            pass
+        time.sleep(0.5)
+    else:
+        os.kill(child, signal.SIGKILL)
+        raise AssertionError("the collector outlived its learner by 20 s")
