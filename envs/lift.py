@@ -24,6 +24,7 @@ import numpy as np
 from envs import objects as objs
 from envs.pick_place_env import PickPlaceEnv
 from envs.placement import PlacementCheck
+from envs.scene import TORQUE_SCALE
 
 #: m: the lift goal P_place lies this far above the cube's centre at the episode's start (robosuite's success needs
 #: 4 cm above the table; 10 cm leaves Eq. 21's 2.9 cm radius well clear of it).
@@ -106,6 +107,12 @@ class LiftEnv(PickPlaceEnv):
     def _make_robosuite(self, object: Optional[str], seed: Optional[int], torque_scale: float) -> Any:
         return make_lift(seed, torque_scale)
 
+    @staticmethod
+    def robosuite_args(task: Any, object: Optional[str], torque_scale: float = TORQUE_SCALE) -> tuple[str, dict]:
+        kwargs = lift_kwargs(None, torque_scale)
+        kwargs.pop("seed")
+        return "Lift", kwargs
+
     def _setup_scene(self) -> None:
         rs = self.robosuite
         self._bin_base_z = float(rs.model.mujoco_arena.table_offset[2])  # the table top
@@ -143,3 +150,12 @@ class LiftEnv(PickPlaceEnv):
 
     def grasp_bin_xy(self) -> np.ndarray:
         raise AttributeError("the Lift scene has no bins")
+
+    def load_flat_state(self, state: np.ndarray, object: Optional[str] = None) -> np.ndarray:
+        """`PickPlaceEnv.load_flat_state`; with `object` given (the first state of a stored episode) the lift goal is
+        set from where the cube is in that state, as a reset sets it, and later states keep it."""
+        obs = super().load_flat_state(state, object)
+        if object is None:
+            return obs
+        self._setup_object()  # now that the state is loaded
+        return self.observe()

@@ -152,6 +152,16 @@ class PickPlaceEnv(gym.Env):
         """The robosuite environment underneath (`envs.scene.make_pick_place`)."""
         return make_pick_place(object, seed, torque_scale, all_objects=self.task_spec.multi_object)
 
+    @staticmethod
+    def robosuite_args(task: Task, object: Optional[str], torque_scale: float = TORQUE_SCALE) -> tuple[str, dict]:
+        """(robosuite env name, keyword arguments without the seed) that rebuild this scene with robosuite alone:
+        what a dataset's env_args records (`hrl.datasets`)."""
+        from envs.scene import pick_place_kwargs
+
+        kwargs = pick_place_kwargs(object, None, torque_scale, all_objects=task.multi_object)
+        kwargs.pop("seed")
+        return "PickPlace", kwargs
+
     def _setup_scene(self) -> None:
         """The bins, the strict criterion and the release points of robosuite's PickPlace."""
         rs = self.robosuite

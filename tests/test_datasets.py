@@ -183,3 +183,21 @@ def test_camera_frames_are_recorded_every_control_step(tmp_path):
         assert img.shape == (n, 48, 64, 3) and img.dtype == np.uint8 and nxt.shape == img.shape
         assert img[0].std() > 0 and not np.array_equal(img[0], img[n - 1])  # a picture, and the arm moved
         np.testing.assert_array_equal(img[1:], nxt[:-1])
+
+
+def test_lift_episodes_record_and_replay(tmp_path):
+    """robosuite's Lift (`envs.lift`) records too: env_args name robosuite's Lift, the stored states give back the
+    stored observations (the lift goal included: it comes from where the cube started), and the stored actions,
+    through robosuite's own Lift step, lift the cube as the episode did (robosuite's own success)."""
+    from hrl import api
+    from hrl.datasets.replay import replay_actions, replay_states
+
+    api.run("lift", "fixed", episodes=2, seed=9, scripted=True, workers=1, dataset=str(tmp_path / "lift"))
+    path = tmp_path / "lift" / "dataset.hdf5"
+    with h5py.File(path, "r") as f:
+        assert json.loads(f["data"].attrs["env_args"])["env_name"] == "Lift"
+        assert str(f["data/demo_0"].attrs["object"]) == "cube"
+    for demo in ("demo_0", "demo_1"):
+        assert replay_states(path, demo, task="lift") < 3e-3
+        r = replay_actions(path, demo)
+        assert r["placed"] and r["stored_placed"] and r["state_error"] == 0.0, r

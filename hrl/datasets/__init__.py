@@ -66,13 +66,13 @@ def check_format(fmt: str, only: Optional[str]) -> None:
 def open_writer(folder: str, fmt: str, only: Optional[str], append: bool, task: Any, object: Optional[str],
                 manager: str, checkpoints: Mapping[str, str], origin: Mapping[str, Any]) -> OrderedWriter:
     """The dataset writer of `hrl run --dataset`: env_args for robosuite, the run's metadata, seed-ordered adds."""
-    from envs.scene import CONTROL_FREQ, pick_place_kwargs
+    from envs.scene import CONTROL_FREQ
+    from envs.tasks import scene_class
     from hrl.datasets.robomimic import RobomimicWriter
 
     check_format(fmt, only)
-    kwargs = pick_place_kwargs(object, None, all_objects=task.multi_object)
-    kwargs.pop("seed")
-    env_args = {"env_name": "PickPlace", "type": 1, "env_kwargs": kwargs}
+    name, kwargs = scene_class(task.scene).robosuite_args(task, object)
+    env_args = {"env_name": name, "type": 1, "env_kwargs": kwargs}
     meta = {"task": task.name, "manager": manager, "control_hz": CONTROL_FREQ, "checkpoints": dict(checkpoints),
             "provenance": dict(origin), "observation": "Eq. 9 (52,), by slot in obs/<slot>",
             "action": "Eq. 10-11 (8,): seven joint torques (x8 Nm) and the gripper, in [-1, 1]"}

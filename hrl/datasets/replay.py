@@ -34,8 +34,10 @@ def replay_states(path: str | Path, demo: str, task: str = "pick_place") -> floa
         env.reset(seed=0)
         multi = env.task_spec.multi_object
         worst = 0.0
-        for s, o in zip(states, obs):
-            got = env.load_flat_state(s, None if multi else obj)
+        for i, (s, o) in enumerate(zip(states, obs)):
+            # the object is selected at the first state: a goal that depends on where the episode started (Lift's,
+            # `envs.lift`) is set from it, and the later states keep it
+            got = env.load_flat_state(s, None if multi or i > 0 else obj)
             worst = max(worst, float(np.abs(got - o).max()))
         return worst
     finally:
@@ -67,15 +69,20 @@ def replay_actions(path: str | Path, demo: str) -> dict[str, Any]:
         env.sim.reset()
         env.sim.set_state_from_flattened(states[0])
         env.sim.forward()
-        if obj not in OBJECTS:
-            raise ValueError(f"{demo}: action replay is for single-object episodes; its object is {obj!r}")
-        env.object_id = OBJECTS.index(obj)
+        if env_args["env_name"] == "Lift":  # robosuite's Lift (`envs.lift`): one cube, success is lifted
+            from envs.lift import LiftCheck
+
+            idx, check, body = 0, LiftCheck(env), int(env.cube_body_id)
+        else:
+            if obj not in OBJECTS:
+                raise ValueError(f"{demo}: action replay is for single-object episodes; its object is {obj!r}")
+            idx = OBJECTS.index(obj)
+            env.object_id = idx
+            check, body = PlacementCheck(env), env.obj_body_id[env.objects[idx].name]
         for a in actions:
             env.step(a)
-        idx = OBJECTS.index(obj)
         data = env.sim.data._data
-        placed = bool(PlacementCheck(env).placed(data, idx))
-        body = env.obj_body_id[env.objects[idx].name]
+        placed = bool(check.placed(data, idx))
         env.sim.forward()  # the kinematics of the final state itself (after a step they lag it by one substep)
         end = np.array(data.xpos[body])
         state_error = float(np.abs(np.asarray(env.sim.get_state().flatten()) - final).max())
