@@ -213,7 +213,6 @@ class PickPlaceEnv(gym.Env):
         return tuple(out)
 
     def _setup_object(self) -> None:
-        rs = self.robosuite
         i = self._active if self.task_spec.multi_object else self._episode_object()
         self.object_name: str = self.SCENE_OBJECTS[i]
         self.target_bin: int = i
