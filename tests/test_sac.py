@@ -179,7 +179,7 @@ def test_buffer_wraps_and_keeps_flags_apart():
     assert batch.obs.shape == (16, OBS) and batch.next_obs.shape == (16, OBS) and batch.actions.shape == (16, ACT)
     for t in (batch.rewards, batch.terminated, batch.truncated):
         assert t.shape == (16,)
-    assert all(t.dtype == torch.float32 for t in batch)
+    assert all(t.dtype == torch.float32 for t in batch if t is not None)  # horizon: None for one-step replay
     torch.testing.assert_close(batch.next_obs[:, 0], batch.rewards + 0.5)  # rows stay aligned
     torch.testing.assert_close(batch.terminated, (batch.rewards % 2 == 0).float())
     torch.testing.assert_close(batch.truncated, (batch.rewards % 3 == 0).float())
@@ -335,3 +335,71 @@ def test_bc_term_pulls_the_policy_toward_demonstrated_actions():
         out = agent.update(buf.sample(64, rng), demos.sample(64, rng))
     after = np.abs(agent.act(obs, deterministic=True) - demo_act).mean()
     assert "losses/bc" in out and after < 0.15 and after < before / 3
+
+
+# ---------------------------------------------------------------- n-step returns (hrl.sac.nstep)
+def _windows(n: int, gamma: float, rewards: list[float], terminated: bool, truncated: bool) -> list[tuple]:
+    from hrl.sac.nstep import NStepWindow
+
+    out: list[tuple] = []
+    w = NStepWindow(n, gamma, lambda o, a, r, nx, te, tr, horizon: out.append(
+        (int(o[0, 0]), float(r[0]), int(nx[0, 0]), bool(te[0]), bool(tr[0]), int(horizon[0]))))
+    last = len(rewards) - 1
+    for t, r in enumerate(rewards):  # the state s_t is the number t; the true next state of step t is t + 1
+        w.add(np.array([t]), np.zeros(1), r, np.array([t + 1]), terminated and t == last, truncated and t == last)
+    return out
+
+
+def test_n_step_windows_against_hand_computed_returns():
+    """n = 3, gamma = 0.5, rewards 1, 2, 3, 4, the episode ending on the fourth step. Each row: (s_t, R, s_{t+m},
+    terminated, truncated, m). A termination cuts every open window and stops its bootstrap; a time-limit
+    truncation cuts them too but keeps the bootstrap from the true last state."""
+    assert _windows(3, 0.5, [1, 2, 3, 4], terminated=True, truncated=False) == [
+        (0, 1 + 0.5 * 2 + 0.25 * 3, 3, False, False, 3),
+        (1, 2 + 0.5 * 3 + 0.25 * 4, 4, True, False, 3),
+        (2, 3 + 0.5 * 4, 4, True, False, 2),
+        (3, 4.0, 4, True, False, 1)]
+    assert _windows(3, 0.5, [1, 2, 3, 4], terminated=False, truncated=True)[1:] == [
+        (1, 4.5, 4, False, True, 3), (2, 5.0, 4, False, True, 2), (3, 4.0, 4, False, True, 1)]
+    assert _windows(1, 0.5, [1, 2], terminated=True, truncated=False) == [(0, 1.0, 1, False, False, 1),
+                                                                            (1, 2.0, 2, True, False, 1)]
+
+
+def test_n_step_target_is_the_one_step_target_with_gamma_to_the_m():
+    """An update on m-step transitions equals the update of an agent whose gamma is gamma^m on the same batch without
+    horizons (to float32 rounding of gamma^m); with m = 1 everywhere it equals the plain one-step update bit for bit."""
+    for m, gamma in ((1, 0.99), (3, 0.9)):
+        a, b = SACAgent(OBS, ACT, tiny_cfg(gamma=gamma)), SACAgent(OBS, ACT, tiny_cfg(gamma=gamma**m))
+        batch = make_batch(8, seed=3, terminated=[0, 1, 0, 0, 1, 0, 0, 0])
+        la = a.update(batch._replace(horizon=torch.full((8,), float(m))))
+        lb = b.update(batch)
+        if m == 1:
+            assert la == lb
+        else:
+            assert la.keys() == lb.keys() and all(math.isclose(la[k], lb[k], rel_tol=1e-6) for k in la), (la, lb)
+
+
+def test_n_step_training_stores_the_discounted_sums_of_the_one_step_stream(tmp_path):
+    """On the real reach env, before learning starts (random actions from the same seed): the n = 3 run's stored
+    rewards are the gamma-discounted sums of the n = 1 run's, window by window, cut at each episode's end."""
+    from hrl.train.config import TrainConfig
+    from hrl.train.sac_trainer import Trainer
+
+    runs = {}
+    for n in (1, 3):
+        cfg = TrainConfig(steps=320, checkpoint_every=10**6, log_every=10**6)
+        tr = Trainer(cfg, tiny_cfg(n_step=n, learning_starts=10**6, gamma=0.9, buffer_size=1000), tmp_path / f"n{n}")
+        assert tr.train() == 0
+        runs[n] = tr.buffer
+    one, three = runs[1], runs[3]
+    ends = np.flatnonzero(one.terminated[:320] | one.truncated[:320])
+    assert len(ends) >= 1  # 320 steps hold at least one 300-step episode end
+    assert len(three) == 320 - (2 if ends[-1] != 319 else 0)  # the last window still open holds two steps back
+    for t in range(len(three)):
+        end = ends[ends >= t][0] if (ends >= t).any() else None
+        m = 3 if end is None else min(3, end - t + 1)
+        assert three.horizon[t] == m
+        np.testing.assert_allclose(three.rewards[t], sum(0.9**k * one.rewards[t + k] for k in range(m)), rtol=1e-6)
+        np.testing.assert_array_equal(three.next_obs[t], one.next_obs[t + m - 1])
+        assert three.terminated[t] == one.terminated[t + m - 1]
+    assert one.horizon[:320].max() == 1

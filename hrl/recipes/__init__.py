@@ -21,6 +21,7 @@ RECIPES: dict[tuple[str, str], str] = {
     ("reach", "default"): "reach.json",
     ("reach", "paper"): "reach_paper.json",
     ("reach", "recovery"): "reach_recovery.json",
+    ("reach", "nstep"): "reach_nstep.json",
     ("place", "default"): "place.json",
     ("place", "paper"): "place_paper.json",
 }
@@ -72,6 +73,8 @@ def beyond_paper(train: Mapping[str, Any], sac: Mapping[str, Any]) -> list[str]:
         out.append("trained holding the object")
     if sac.get("reward_scale", 1.0) != 1.0:
         out.append(f"reward scale {sac['reward_scale']:g}")
+    if sac.get("n_step", 1) > 1:
+        out.append(f"{sac['n_step']}-step returns")
     return out
 
 

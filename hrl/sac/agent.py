@@ -97,7 +97,10 @@ class SACAgent:
             min_q_next = self.qf_target(next_obs, next_actions).min(dim=0).values  # (B,)
             soft_v_next = min_q_next - alpha * next_log_pi  # Eq. 3
             # Only termination stops the bootstrap; a time-limit truncation still bootstraps.
-            target_q = rewards + cfg.gamma * (1.0 - batch.terminated) * soft_v_next
+            if batch.horizon is None:
+                target_q = rewards + cfg.gamma * (1.0 - batch.terminated) * soft_v_next
+            else:  # n-step transitions (`hrl.sac.nstep`): the sum of m rewards, then gamma^m ahead
+                target_q = rewards + torch.pow(cfg.gamma, batch.horizon) * (1.0 - batch.terminated) * soft_v_next
 
         # Critic loss, Eq. 4: J_Q(theta_k) = 0.5 * mean_B (Q_k(s, a) - y)^2 for each k; qf_loss is their sum.
         q = self.qf(obs, batch.actions)  # (2, B)

@@ -25,6 +25,9 @@ class ReplayBatch(NamedTuple):
     """(B,) 1.0 where s_{t+1} is terminal (MDP end): the only flag that stops the bootstrap of Eq. 2."""
     truncated: torch.Tensor
     """(B,) 1.0 where the episode was cut by a time limit: kept for logging; the target still bootstraps."""
+    horizon: torch.Tensor | None = None
+    """(B,) steps m between obs and next_obs (n-step returns, `hrl.sac.nstep`: rewards is then the discounted sum of
+    m rewards); None where every transition is one step."""
 
 
 class ReplayBuffer:
@@ -42,6 +45,8 @@ class ReplayBuffer:
         self.rewards = np.zeros(capacity, dtype=np.float32)
         self.terminated = np.zeros(capacity, dtype=bool)
         self.truncated = np.zeros(capacity, dtype=bool)
+        #: steps between obs and next_obs (1 except for n-step transitions, `hrl.sac.nstep`)
+        self.horizon = np.ones(capacity, dtype=np.int16)
         self.pos = 0
         """Index of the next write."""
         self.size = 0
@@ -64,8 +69,10 @@ class ReplayBuffer:
         next_obs: np.ndarray,
         terminated: Any,
         truncated: Any,
+        horizon: Any = 1,
     ) -> None:
-        """Store N transitions: obs/next_obs (N, obs_dim), actions (N, act_dim), rewards/flags (N,).
+        """Store N transitions: obs/next_obs (N, obs_dim), actions (N, act_dim), rewards/flags (N,), horizon (N,) or
+        one number (steps from obs to next_obs; 1 but for n-step transitions).
 
         next_obs must be the real next state; with auto-resetting vector envs pass the final observation
         for the envs that ended (gymnasium's infos["final_obs"]), not the first obs of the new episode.
@@ -76,7 +83,7 @@ class ReplayBuffer:
             keep = slice(n - self.capacity, n)
             return self.add_batch(
                 obs[keep], np.asarray(actions)[keep], np.asarray(rewards)[keep], np.asarray(next_obs)[keep],
-                np.asarray(terminated)[keep], np.asarray(truncated)[keep],
+                np.asarray(terminated)[keep], np.asarray(truncated)[keep], np.broadcast_to(horizon, n)[keep],
             )  # fmt: skip
         idx = (self.pos + np.arange(n)) % self.capacity  # wraps around the end of the ring
         self.obs[idx] = obs
@@ -85,6 +92,7 @@ class ReplayBuffer:
         self.rewards[idx] = np.asarray(rewards, dtype=np.float32).reshape(n)
         self.terminated[idx] = np.asarray(terminated, dtype=bool).reshape(n)
         self.truncated[idx] = np.asarray(truncated, dtype=bool).reshape(n)
+        self.horizon[idx] = np.broadcast_to(np.asarray(horizon, dtype=np.int16), (n,))
         self.pos = int((self.pos + n) % self.capacity)
         self.size = min(self.size + n, self.capacity)
 
@@ -104,9 +112,12 @@ class ReplayBuffer:
             next_obs=t(self.next_obs[idx]),
             terminated=t(self.terminated[idx]),
             truncated=t(self.truncated[idx]),
+            horizon=t(self.horizon[idx]) if self.n_step else None,
         )
 
     _FIELDS = ("obs", "next_obs", "actions", "rewards", "terminated", "truncated")
+    n_step = False
+    """Whether `sample` returns the horizons (set by the trainer with `SACConfig.n_step` > 1)."""
 
     def state_dict(self) -> dict[str, Any]:
         """The filled part only (rows [0, size)) as torch tensors, plus pos/size/capacity: small until the
@@ -115,6 +126,8 @@ class ReplayBuffer:
         out: dict[str, Any] = {"capacity": self.capacity, "pos": self.pos, "size": n}
         for name in self._FIELDS:
             out[name] = torch.from_numpy(getattr(self, name)[:n].copy())
+        if self.n_step:
+            out["horizon"] = torch.from_numpy(self.horizon[:n].copy())
         return out
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
@@ -135,4 +148,8 @@ class ReplayBuffer:
             if arr.shape != (n,) + dst.shape[1:]:
                 raise ValueError(f"replay state {name!r} has shape {arr.shape}, expected {(n,) + dst.shape[1:]}")
             dst[:n] = arr
+        self.horizon[:] = 1  # one-step transitions unless the state says otherwise (checkpoints before n-step)
+        if state.get("horizon") is not None:
+            h = state["horizon"]
+            self.horizon[:n] = h.numpy() if isinstance(h, torch.Tensor) else np.asarray(h)
         self.size, self.pos = n, pos

@@ -63,6 +63,9 @@ class SACConfig:
     """Torch device of networks and sampled batches."""
     torch_threads: int = 2
     """torch.set_num_threads at agent construction; 0 leaves torch's setting alone."""
+    n_step: int = 1
+    """Steps per stored return (`hrl.sac.nstep`): the target bootstraps gamma^n ahead, cut at the episode's end
+    (a time-limit truncation still bootstraps). 1 is the paper's one-step target."""
 
     def __post_init__(self) -> None:
         # from_dict/JSON give lists; keep the field hashable and frozen.
@@ -81,6 +84,7 @@ class SACConfig:
             "init_alpha must be > 0": self.init_alpha > 0,
             "obs_clip must be > 0": self.obs_clip > 0,
             "torch_threads must be >= 0": self.torch_threads >= 0,
+            "n_step must be >= 1": self.n_step >= 1,
         }
         bad = [msg for msg, ok in checks.items() if not ok]
         if bad:

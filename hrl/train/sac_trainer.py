@@ -95,6 +95,8 @@ class Trainer:
         self.buffer = ReplayBuffer(obs_dim, act_dim, sac.buffer_size)
         #: The demonstrations alone, for the behaviour-cloning term (sac.bc_weight > 0).
         self.demos = ReplayBuffer(obs_dim, act_dim, max(cfg.demo_steps, 1))
+        #: where collected transitions go: the buffer itself, or n-step windows in front of it (`hrl.sac.nstep`)
+        self.store: Any = self._stream(cfg.num_envs)
         self.rng = np.random.default_rng(cfg.seed)
         self.step = 0
         self.episode = 0
@@ -194,6 +196,7 @@ class Trainer:
         env = make_option_env(cfg)
         scripted = ScriptedReach() if cfg.option == "reach" else ScriptedPlace()
         n, episode, successes, episodes = 0, 0, 0, 0
+        demo_stream = self._stream(1)
         with progress(total=cfg.demo_steps, desc=f"demos {cfg.option}", unit="step") as bar:
             while n < cfg.demo_steps:
                 obs, _ = env.reset(seed=DEMO_SEED_OFFSET + cfg.seed * 1_000_003 + episode)
@@ -204,7 +207,7 @@ class Trainer:
                     a = scripted(obs) + self.rng.normal(0.0, cfg.demo_noise, 8)
                     a = np.clip(a, -1.0, 1.0).astype(np.float32)
                     next_obs, r, term, trunc, _ = env.step(a)
-                    self.buffer.add(obs, a, r + cfg.success_bonus * term, next_obs, term, trunc)
+                    demo_stream.add(obs, a, r + cfg.success_bonus * term, next_obs, term, trunc)
                     self.demos.add(obs, a, r + cfg.success_bonus * term, next_obs, term, trunc)
                     self.agent.update_obs_stats(obs[None])
                     obs, done, n = next_obs, term or trunc, n + 1
@@ -260,7 +263,7 @@ class Trainer:
             real_next = next_obs.copy()  # the true last observation of episodes that ended
             if done.any():
                 real_next[done] = np.stack(info["final_obs"][done])
-            self.buffer.add_batch(obs, actions, reward, real_next, terminated, truncated)
+            self.store.add_batch(obs, actions, reward, real_next, terminated, truncated)
             self.agent.update_obs_stats(obs)
             ep_ret += reward
             ep_len += 1
@@ -286,8 +289,13 @@ class Trainer:
         try:
             while self.step < self.cfg.steps:
                 chunk = col.get()
-                self.buffer.add_batch(chunk.obs, chunk.actions, chunk.rewards, chunk.next_obs, chunk.terminated,
-                                      chunk.truncated)
+                if self.store is self.buffer:
+                    self.buffer.add_batch(chunk.obs, chunk.actions, chunk.rewards, chunk.next_obs, chunk.terminated,
+                                          chunk.truncated)
+                else:  # one env's consecutive steps
+                    for row in zip(chunk.obs, chunk.actions, chunk.rewards, chunk.next_obs, chunk.terminated,
+                                   chunk.truncated):
+                        self.store.add(*row)
                 self.agent.update_obs_stats(chunk.obs)
                 prev, self.step = self.step, self.step + len(chunk)
                 for success, ret, length in chunk.ends:
@@ -299,6 +307,16 @@ class Trainer:
                 self._tick(prev, losses)
         finally:
             col.close()
+
+    def _stream(self, num_envs: int) -> Any:
+        """The replay buffer, or with `SACConfig.n_step` > 1 an `hrl.sac.nstep.NStepBuffer` of num_envs windows in
+        front of it."""
+        if self.sac.n_step == 1:
+            return self.buffer
+        from hrl.sac.nstep import NStepBuffer
+
+        self.buffer.n_step = True
+        return NStepBuffer(self.buffer, self.sac.n_step, self.sac.gamma, num_envs)
 
     def _update(self, prev: int) -> dict[str, float]:
         """The SAC updates due after the step counter went from `prev` to `self.step`; the last one's losses."""
