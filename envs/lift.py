@@ -1,6 +1,6 @@
 """What robosuite's Lift scene needs beyond the tasks that use it (`envs.tasks.lift`): the env on it.
 
-robosuite's Lift is one cube (half-size 2.0-2.2 cm, drawn at model load) on a table, at a random x-y offset of up
+robosuite's Lift is one cube (half-sizes 2.0-2.2 cm, drawn at model load; here always MODEL_SEED's) on a table, at a random x-y offset of up
 to 3 cm and a random rotation about z, with the Panda at the table's edge. `LiftEnv` is `PickPlaceEnv` on that
 scene: the same Eq. 9 observation, Eq. 10-11 action, Eq. 12-18 reward terms, torque controller and fast stepping
 (`envs.fast`; its soft reset is bit-identical to robosuite's here too). What differs is the scene's part:
@@ -44,15 +44,27 @@ def lift_kwargs(seed: Optional[int], torque_scale: float) -> dict[str, Any]:
     return kw
 
 
+#: robosuite's Lift draws the cube's half-sizes (2.0-2.2 cm each) from the env's seed when it builds the model, so
+#: every seed would be another cube. The scene is built with this seed, one cube for every env (half-sizes 2.127,
+#: 2.054 and 2.008 cm), and then reseeded with the env's own seed for the episodes (placement, rotation, robot noise).
+#: With a cube per seed, a reach trained on one env met Eq. 20 in 2 and 1 of 6 episodes on envs built with seeds
+#: 50000 and 7 (6 of 6 on its own): the cube's height is constant in each env, so its observation normaliser has
+#: next to no variance there, and another cube's height is out of its range (docs/EXPERIMENTS.md, Lift).
+MODEL_SEED: int = 0
+
+
 def make_lift(seed: Optional[int], torque_scale: float) -> Any:
-    """robosuite Lift with the Panda under joint-torque control, no rendering, soft resets."""
-    from envs.scene import _quiet_robosuite
+    """robosuite Lift with the Panda under joint-torque control, no rendering, soft resets; the cube of MODEL_SEED,
+    the episodes of `seed`."""
+    from envs.scene import _quiet_robosuite, reseed
 
     _quiet_robosuite()
     import robosuite as suite
 
-    env = suite.make("Lift", **lift_kwargs(seed, torque_scale))
+    env = suite.make("Lift", **lift_kwargs(MODEL_SEED, torque_scale))
     _quiet_robosuite()
+    if seed is not None:
+        reseed(env, seed)
     return env
 
 

@@ -97,3 +97,16 @@ def test_lift_reach_trains_and_evaluates_on_its_own_task(tmp_path):
     assert res["task"] == "lift_reach" and set(res["per_object"]) == {"cube"} and res["success_rate"] == 1.0
     with pytest.raises(Exception, match="runs the options"):
         TrainConfig(option="place", task="lift_reach")
+
+
+def test_every_lift_env_has_the_same_cube_and_its_own_episodes():
+    """robosuite draws the cube's size from the env's seed at model load; the scene fixes it (`envs.lift.MODEL_SEED`),
+    so a policy trained on one env meets the same cube on any other, while the seeds still give their own episodes."""
+    a, b = envs.make("lift", seed=1), envs.make("lift", seed=50000)
+    np.testing.assert_array_equal(a.robosuite.cube.size, b.robosuite.cube.size)
+    np.testing.assert_array_equal(a.model.geom_size, b.model.geom_size)
+    a.reset(seed=3), b.reset(seed=3)
+    np.testing.assert_array_equal(a.p_pick(), b.p_pick())
+    b.reset(seed=4)
+    assert not np.array_equal(a.p_pick(), b.p_pick())
+    a.close(), b.close()
