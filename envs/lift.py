@@ -89,13 +89,7 @@ class LiftCheck(PlacementCheck):
     read from a MuJoCo data so that it also works on a copy); contacts as for PickPlace."""
 
     def __init__(self, rs: Any) -> None:
-        model = rs.sim.model._model
-        robot = rs.robots[0]
-        self.rs = rs
-        self._is_gripper = self._mask(model, robot.gripper["right"].contact_geoms)
-        self._is_object = [self._mask(model, rs.cube.contact_geoms)]
-        self._finger_qpos = np.asarray(robot._ref_gripper_joint_pos_indexes["right"])
-        self._site = int(robot.eef_site_id["right"])
+        super().__init__(rs, objects=[rs.cube])
         self._table_z = float(rs.model.mujoco_arena.table_offset[2])
 
     def _body(self, i: int) -> int:

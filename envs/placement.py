@@ -70,13 +70,14 @@ class PlacementCheck:
     """Evaluates `Placement` on a robosuite PickPlace env (`rs`) for its object `i` (robosuite's index, which is
     also its target bin)."""
 
-    def __init__(self, rs: Any) -> None:
+    def __init__(self, rs: Any, objects: Any = None) -> None:
+        """`objects`: the scene's objects in index order (default robosuite PickPlace's `rs.objects`)."""
         self.rs = rs
         model = rs.sim.model._model
         robot = rs.robots[0]
         #: geom id -> whether it is a gripper geom, and per object (robosuite's index) whether it is that object's
         self._is_gripper = self._mask(model, robot.gripper["right"].contact_geoms)
-        self._is_object = [self._mask(model, o.contact_geoms) for o in rs.objects]
+        self._is_object = [self._mask(model, o.contact_geoms) for o in (rs.objects if objects is None else objects)]
         self._finger_qpos = np.asarray(robot._ref_gripper_joint_pos_indexes["right"])
         self._site = int(robot.eef_site_id["right"])
 
