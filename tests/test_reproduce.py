@@ -17,6 +17,7 @@ SAC = {"learning_starts": 50, "batch_size": 16, "hidden": [16, 16], "torch_threa
 TINY = {
     "episodes_reach": 3, "episodes_fixed": 2, "episodes_learned": 1, "manager_iterations": 1, "manager_envs": 1,
     "manager_steps_per_env": 4, "eval_envs": 2,
+    "manager_eval_every": 1, "manager_eval_episodes": 1,
     "overrides": {
         "reach": {"train": {"steps": 300, "demo_steps": 60, "checkpoint_every": 100, "log_every": 50}, "sac": SAC},
         # an untrained reach cannot give place its start states: the scripted reacher does here
@@ -43,7 +44,7 @@ def test_every_stage_leaves_its_artifact(run):
     d, _ = run
     t = d / "out" / "trial0"
     for p in (t / "reach" / "policy.pt", t / "table1_reach.json", t / "place" / "policy.pt", t / "table2_fixed.json",
-              d / "out" / "shared" / "reach_recovery" / "policy.pt", d / "out" / "shared" / "manager" / "model_0.pt",
+              d / "out" / "shared" / "reach_recovery" / "policy.pt", t / "manager" / "manager.pt",
               t / "learned_nominal.json", t / "learned_drop03.json"):
         assert p.is_file(), p
     t1 = json.loads((t / "table1_reach.json").read_text())
@@ -51,8 +52,11 @@ def test_every_stage_leaves_its_artifact(run):
     t2 = json.loads((t / "table2_fixed.json").read_text())
     assert t2["episodes"] == 2 and t2["seed"] == table_seed(0, "table2_fixed")
     assert ckpt.load(t / "place" / "policy.pt")["train_config"]["recipe"] == "default"
+    best = json.loads((t / "manager" / "best.json").read_text())  # the trial's manager: its best on validation seeds
+    assert best["iteration"] == 0 and best["episodes"] == 1 and not is_test_seed(best["first_seed"])
+    assert (t / "manager" / "manager.pt").read_bytes() == (t / "manager" / "best.pt").read_bytes()
     stages = json.loads((t / "stages.json").read_text())
-    assert set(stages) == {"reach", "table1_reach", "place", "table2_fixed", "learned_nominal", "learned_drop03"}
+    assert set(stages) == {"reach", "table1_reach", "place", "table2_fixed", "manager", "learned_nominal", "learned_drop03"}
     assert stages["reach"]["env_steps"] == 300 and stages["reach"]["wall_s"] > 0
 
 
@@ -112,7 +116,8 @@ def test_a_new_machine_continues_from_the_kept_artifacts(run, capsys):
     t = kept / "trial0"
     for p in (t / "reach" / "policy.pt", t / "reach" / "config.json", t / "reach" / "episodes.json",
               t / "place" / "policy.pt", t / "table1_reach.json", t / "table2_fixed.json", t / "stages.json",
-              kept / "shared" / "reach_recovery" / "policy.pt", kept / "shared" / "manager" / "model_0.pt",
+              t / "manager" / "best.json",
+              kept / "shared" / "reach_recovery" / "policy.pt", t / "manager" / "manager.pt",
               kept / "results.json"):
         assert p.is_file(), p
     assert not list(kept.rglob("ckpt_*.pt")) and not list(kept.rglob("events.out.tfevents.*"))

@@ -6,7 +6,7 @@ stage is skipped there.
 Kept, with the same relative paths as in OUT:
 - a training stage's `policy.pt` (about 340 kB), `config.json`, `curve.json` and `episodes.json` (its episodes'
   returns and successes, read from the event files, for Figures 7 and 8);
-- the manager's final `model_<iteration>.pt` and `config.json`;
+- each trial's manager (`manager.pt`, its best checkpoint on validation seeds), `config.json` and `best.json`;
 - each table's JSON (and text table), and the folder's `stages.json`.
 """
 
@@ -35,8 +35,10 @@ def stage_files(artifact: Path) -> list[Path]:
     folder = artifact.parent
     if artifact.name == "policy.pt":
         candidates = [folder / n for n in RUN_FILES]
-    elif artifact.name.startswith("model_"):
+    elif artifact.name.startswith("model_"):  # a manager trained before the per-trial stage
         candidates = [artifact, folder / "config.json"]
+    elif artifact.name == "manager.pt":  # the trial's manager: the best on validation seeds, and how it was chosen
+        candidates = [artifact, folder / "config.json", folder / "best.json"]
     else:
         candidates = [artifact, artifact.with_suffix(".txt")]
     return [p for p in candidates if p.is_file()]

@@ -116,7 +116,8 @@ def _shipped(out: Path) -> dict[str, Any]:
     from hrl.defaults import SHIPPED
     from hrl.train.checkpoint import file_hash
 
-    artifacts = [*out.glob("trial*/*/policy.pt"), *out.glob("shared/*/policy.pt"), *out.glob("shared/manager/model_*.pt")]
+    artifacts = [*out.glob("trial*/*/policy.pt"), *out.glob("shared/*/policy.pt"), *out.glob("shared/manager/model_*.pt"),
+                 *out.glob("trial*/manager/manager.pt")]
     weights = [(p, _weights(p)) for p in artifacts]
     res: dict[str, Any] = {}
     for name, path in SHIPPED.items():
@@ -131,6 +132,15 @@ def _shipped(out: Path) -> dict[str, Any]:
     return res
 
 
+def _manager_choice(run: Path) -> Optional[dict[str, Any]]:
+    """How the trial's manager was chosen: the best greedy validation evaluation (iteration, rate, episodes) and the
+    evaluations made; None before the stage ran (or for a manager trained without evaluations)."""
+    best = _read(run / "best.json")
+    if not best:
+        return None
+    return {k: best.get(k) for k in ("iteration", "placed", "episodes", "first_seed", "history")}
+
+
 def collect(out: Path, budget: dict[str, Any]) -> dict[str, Any]:
     """Everything the report needs, from the artifacts under `out` (missing stages are None)."""
     trials: dict[str, Any] = {}
@@ -142,6 +152,7 @@ def collect(out: Path, budget: dict[str, Any]) -> dict[str, Any]:
             "table2_fixed": _trim_eval(_read(d / "table2_fixed.json")),
             "learned_nominal": _trim_eval(_read(d / "learned_nominal.json")),
             "learned_drop03": _trim_eval(_read(d / "learned_drop03.json")),
+            "manager": _manager_choice(d / "manager"),
             "stages": _stages(d),
             "recipes": {"reach": _recipe(d / "reach"), "place": _recipe(d / "place")},
             "curves": {"reach": episodes_from_events(d / "reach"), "place": episodes_from_events(d / "place")},
@@ -228,8 +239,8 @@ def _object_gap(trials: dict[str, Any], ks: list[str]) -> Optional[float]:
     return max(0.0, max(mean[b] for b in ("bread", "can")) - min(mean[t] for t in ("cereal", "milk")))
 
 
-#: A trial's own stages (the shared ones run once for all trials and are not counted).
-_TRIAL_STAGE_NAMES = ("reach", "table1_reach", "place", "table2_fixed", "learned_nominal", "learned_drop03")
+#: A trial's own stages (the shared recovery reach runs once for all trials and is not counted).
+_TRIAL_STAGE_NAMES = ("reach", "table1_reach", "place", "table2_fixed", "manager", "learned_nominal", "learned_drop03")
 
 
 def _trial_minutes(stages: dict[str, Any]) -> Optional[float]:
@@ -311,13 +322,18 @@ def render(res: dict[str, Any], fig_dir: Optional[Path] = None, fig_rel: str = "
     L.append("")
     # Learned manager
     L += ["## The learned manager", "",
-          "The recovery reach and the learned manager (rsl-rl PPO, trained under `drop:0.3`) are trained once, over "
-          "trial 0's options; each row below runs them over that trial's own reach and place.", "",
-          "| trial | row | episodes | Eq. 21 | placed (strict) | robosuite's check | dropped |", "|---|---|---|---|---|---|---|"]
+          "The recovery reach is fine-tuned once, over trial 0's options. Each trial trains its own learned manager "
+          "(rsl-rl PPO under `drop:0.3`, training seed = the trial) over its own reach and place, and keeps the best "
+          "of its greedy evaluations on validation seeds (under `drop:0.3` too); the rows run it on test seeds.", "",
+          "| trial | manager chosen (iteration, validation placed) | row | episodes | Eq. 21 | placed (strict) | "
+          "robosuite's check | dropped |", "|---|---|---|---|---|---|---|---|"]
     for k in ks:
+        m = trials[k].get("manager")
+        chosen = f"{m['iteration'] + 1}, {_pct(m['placed'])} of {m.get('episodes') or '?'}" if m else "—"
         for row in ("learned_nominal", "learned_drop03"):
             t = trials[k][row]
-            L.append(f"| {k} | {'nominal' if row == 'learned_nominal' else 'drop:0.3'} | {t['episodes'] if t else '—'} | "
+            L.append(f"| {k} | {chosen} | {'nominal' if row == 'learned_nominal' else 'drop:0.3'} | "
+                     f"{t['episodes'] if t else '—'} | "
                      f"{_pct(_rate(t, 'place_eq21'))} | {_pct(_strict(t))} | {_rs_cell(t)} | {_pct(_rate(t, 'dropped'))} |")
     L.append("")
     # targets

@@ -1,6 +1,6 @@
 """The stages of `hrl reproduce`: per trial, train reach, evaluate it, train place from it, evaluate the
-fixed pipeline; once (over trial 0's options), fine-tune the recovery reach and train the learned manager;
-then, per trial, the learned-manager rows.
+fixed pipeline; once (over trial 0's options), fine-tune the recovery reach; then, per trial, train the learned
+manager over that trial's options (its best on validation seeds kept) and measure the learned-manager rows.
 
 Each stage leaves one artifact (a policy, a checkpoint or a JSON file). A stage whose artifact exists is
 skipped; a training stage whose run folder holds checkpoints resumes from the newest. Every artifact is
@@ -23,8 +23,10 @@ from hrl.seeds import table_seed
 
 #: Stage names in run order; "shared" stages run once, over trial 0's options.
 TRIAL_STAGES = ("reach", "table1_reach", "place", "table2_fixed")
-SHARED_STAGES = ("recovery", "manager")
-LEARNED_STAGES = ("learned_nominal", "learned_drop03")
+SHARED_STAGES = ("recovery",)
+LEARNED_STAGES = ("manager", "learned_nominal", "learned_drop03")
+#: The manager stage's artifact: the run's best checkpoint on validation seeds, copied once the training ends.
+MANAGER_FILE = "manager.pt"
 
 
 @dataclass
@@ -38,8 +40,15 @@ class Budget:
     episodes_learned: int = 1000
     """Learned-manager rows (nominal and drop:0.3): episodes per trial, each."""
     manager_iterations: int = 40
+    """Each trial's manager: PPO iterations at most (under drop:0.3, over the trial's own options)."""
     manager_envs: int = 4
     manager_steps_per_env: int = 16
+    manager_eval_every: int = 5
+    """Greedy validation evaluation every this many iterations; the best is the trial's manager (0: the last)."""
+    manager_eval_episodes: int = 50
+    """Validation episodes per evaluation (under drop:0.3, validation seeds `hrl.seeds.VALIDATION`)."""
+    manager_patience: int = 6
+    """Stop after this many evaluations without a new best (0: run every iteration)."""
     overrides: dict[str, dict[str, dict[str, Any]]] = field(default_factory=dict)
     """Per training stage ("reach", "place", "recovery"): {"train": {...}, "sac": {...}} over its recipe."""
     eval_envs: int = 2
@@ -66,6 +75,7 @@ class Trial:
     def __init__(self, out: Path, k: int) -> None:
         self.k, self.dir = k, out / f"trial{k}"
         self.reach_run, self.place_run = self.dir / "reach", self.dir / "place"
+        self.manager_run = self.dir / "manager"
 
     @property
     def reach_policy(self) -> Path:
@@ -74,6 +84,10 @@ class Trial:
     @property
     def place_policy(self) -> Path:
         return self.place_run / "policy.pt"
+
+    @property
+    def manager(self) -> Path:
+        return self.manager_run / MANAGER_FILE
 
     def table(self, name: str) -> Path:
         return self.dir / f"{name}.json"
@@ -84,14 +98,11 @@ class Shared:
 
     def __init__(self, out: Path) -> None:
         self.dir = out / "shared"
-        self.recovery_run, self.manager_run = self.dir / "reach_recovery", self.dir / "manager"
+        self.recovery_run = self.dir / "reach_recovery"
 
     @property
     def recovery_policy(self) -> Path:
         return self.recovery_run / "policy.pt"
-
-    def manager_checkpoint(self, iterations: int) -> Path:
-        return self.manager_run / f"model_{iterations - 1}.pt"
 
 
 def _record(stage_file: Path, stage: str, wall_s: float, extra: dict[str, Any]) -> None:
@@ -115,6 +126,31 @@ def train_stage(option: str, recipe: str, seed: int, run_dir: Path, budget: Budg
     # always resume: from the newest checkpoint, or a fresh start over a run killed before its first one
     return api.train_option(option, run_dir, recipe=recipe, seed=seed, resume=True,
                             train={**train_keys, **over.get("train", {})}, sac=over.get("sac", {}))
+
+
+def train_manager_stage(t: Trial, s: Shared, b: Budget) -> int:
+    """Train trial `t`'s learned manager (PPO under drop:0.3, training seed t.k) over its reach and place and the shared
+    recovery reach, resuming from its newest checkpoint; then copy the best checkpoint on validation seeds (or, with
+    evaluation off, the last) to `t.manager`, the stage's artifact. 0 on success."""
+    from hrl import api
+    from hrl.managers.learned import latest_checkpoint
+    from hrl.reproduce.keep import copy_atomic
+
+    done = latest_checkpoint(t.manager_run) if t.manager_run.is_dir() else None
+    it = 0 if done is None else int(done.stem.split("_")[1]) + 1
+    best_json = t.manager_run / "best.json"
+    stopped = (b.manager_patience > 0 and best_json.is_file()
+               and int(json.loads(best_json.read_text()).get("since", 0)) >= b.manager_patience)
+    if it < b.manager_iterations and not stopped:  # not yet at its last iteration, nor stopped early
+        api.train_manager("pick_place", run_dir=t.manager_run, num_envs=b.manager_envs,
+                          steps_per_env=b.manager_steps_per_env, seed=t.k, perturb=("drop:0.3",),
+                          reach_checkpoint=t.reach_policy, reach_recovery_checkpoint=s.recovery_policy,
+                          place_checkpoint=t.place_policy, resume=done is not None,
+                          iterations=b.manager_iterations - it, eval_every=b.manager_eval_every,
+                          eval_episodes=b.manager_eval_episodes, patience=b.manager_patience)
+    best = t.manager_run / "best.pt"
+    copy_atomic(best if best.is_file() else latest_checkpoint(t.manager_run), t.manager)
+    return 0
 
 
 def _table(path: Path, make: Callable[[], dict[str, Any]]) -> int:
@@ -168,26 +204,13 @@ class Plan:
             return train_stage("reach", "recovery", 0, s.recovery_run, b, "recovery", init_from=str(init),
                                place_checkpoint=str(t0.place_policy))
 
-        def manager() -> int:
-            from hrl.managers.learned import latest_checkpoint
-
-            from hrl import api
-
-            done = latest_checkpoint(s.manager_run) if s.manager_run.is_dir() else None
-            it = 0 if done is None else int(done.stem.split("_")[1]) + 1
-            api.train_manager("pick_place", run_dir=s.manager_run, num_envs=b.manager_envs,
-                              steps_per_env=b.manager_steps_per_env, seed=0, perturb=("drop:0.3",),
-                              reach_checkpoint=t0.reach_policy, reach_recovery_checkpoint=s.recovery_policy,
-                              place_checkpoint=t0.place_policy, resume=done is not None,
-                              iterations=b.manager_iterations if done is None else max(1, b.manager_iterations - it),
-                              eval_every=0, patience=0)  # the fixed iteration count the trials' manager has had
-            return 0
-
-        return [("recovery", s.recovery_policy, recovery),
-                ("manager", s.manager_checkpoint(b.manager_iterations), manager)]
+        return [("recovery", s.recovery_policy, recovery)]
 
     def learned_stages(self, s: Shared, t: Trial) -> list[tuple[str, Path, Callable[[], int]]]:
         b = self.budget
+
+        def manager() -> int:
+            return train_manager_stage(t, s, b)
 
         def row(name: str, perturb: tuple[str, ...]) -> Callable[[], int]:
             from hrl import api
@@ -195,10 +218,11 @@ class Plan:
             return lambda: _table(t.table(name), lambda: api.run(
                 "pick_place", "learned", b.episodes_learned, table_seed(t.k, name),
                 reach_checkpoint=str(t.reach_policy), reach_recovery_checkpoint=str(s.recovery_policy),
-                place_checkpoint=str(t.place_policy), manager_checkpoint=str(s.manager_checkpoint(b.manager_iterations)),
+                place_checkpoint=str(t.place_policy), manager_checkpoint=str(t.manager),
                 perturb=perturb, workers=b.eval_envs))
 
-        return [("learned_nominal", t.table("learned_nominal"), row("learned_nominal", ())),
+        return [("manager", t.manager, manager),
+                ("learned_nominal", t.table("learned_nominal"), row("learned_nominal", ())),
                 ("learned_drop03", t.table("learned_drop03"), row("learned_drop03", ("drop:0.3",)))]
 
     # ------------------------------------------------------------------ running
@@ -261,8 +285,7 @@ class Plan:
         return 0
 
     def _needs_shared(self) -> list[Path]:
-        s = Shared(self.out)
-        return [s.recovery_policy, s.manager_checkpoint(self.budget.manager_iterations)]
+        return [Shared(self.out).recovery_policy]
 
     def _eta(self, rest: list) -> str:
         """'; about N min left' from the stages measured so far (in stages.json files), else nothing."""
