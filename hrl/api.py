@@ -394,26 +394,44 @@ def train_option(option: str, run_dir: str | Path, *, recipe: str = "default", s
     return run_training(tc, sc, run_dir, resume=resume)
 
 
-def train_manager(task: str = "pick_place", *, run_dir: Optional[str] = None, iterations: int = 40, num_envs: int = 4,
-                  steps_per_env: int = 16, seed: int = 0, resume: bool = False, object: Optional[str] = None,
-                  perturb: Sequence[str] = (), reach_checkpoint: Optional[Path] = None,
-                  place_checkpoint: Optional[Path] = None, reach_recovery_checkpoint: Optional[Path] = None,
-                  max_decisions: Optional[int] = None, step_cost: Optional[float] = None,
-                  mask_invalid: bool = True, eval_every: int = 5, eval_episodes: int = 20, patience: int = 6,
-                  entropy_floor: float = 0.0) -> Any:
+def train_manager(task: str = "pick_place", *, run_dir: Optional[str] = None, iterations: Optional[int] = None,
+                  num_envs: Optional[int] = None, steps_per_env: Optional[int] = None, seed: int = 0,
+                  resume: bool = False, object: Optional[str] = None, perturb: Optional[Sequence[str]] = None,
+                  reach_checkpoint: Optional[Path] = None, place_checkpoint: Optional[Path] = None,
+                  reach_recovery_checkpoint: Optional[Path] = None, max_decisions: Optional[int] = None,
+                  step_cost: Optional[float] = None, mask_invalid: bool = True, eval_every: Optional[int] = None,
+                  eval_episodes: Optional[int] = None, patience: Optional[int] = None,
+                  entropy_floor: Optional[float] = None, ppo: Optional[dict[str, Any]] = None) -> Any:
     """PPO (rsl-rl) training of the learned manager over `task`'s options (`hrl.train.manager_ppo`); the option
     checkpoints as given (None: scripted). A greedy validation evaluation every `eval_every` iterations keeps the
-    best as best.pt and stops after `patience` without a new best (`hrl.train.manager_eval`). Returns its
-    `TrainResult`."""
+    best as best.pt and stops after `patience` without a new best (`hrl.train.manager_eval`). Every setting left
+    None comes from the task's manager recipe (`hrl.recipes.manager_recipe`: what trained the shipped manager), and
+    `ppo` overrides the recipe's PPO fields (`TrainManagerConfig`); `perturb=("none",)` trains without one.
+    Returns its `TrainResult`."""
+    from dataclasses import fields
+
     from envs.tasks import get_task
+    from hrl import recipes
     from hrl.managers.base import training_decision_limit
     from hrl.managers.option_env import ManagerEnvConfig
     from hrl.perturb import parse_perturbs
-    from hrl.train.manager_ppo import TrainManagerConfig, train_manager as ppo
+    from hrl.train.manager_ppo import TrainManagerConfig, train_manager as ppo_train
 
-    if iterations < 1 or num_envs < 1 or steps_per_env < 1:
-        raise UserError("--iterations, --num-envs and --steps-per-env must each be at least 1")
     spec = get_task(task)
+    recipe = recipes.manager_recipe(spec.name, spec.multi_object)
+    given = {"iterations": iterations, "num_envs": num_envs, "steps_per_env": steps_per_env, "perturb": perturb,
+             "eval_every": eval_every, "eval_episodes": eval_episodes, "patience": patience,
+             "entropy_floor": entropy_floor}
+    unknown = set(recipe.train) - set(given)
+    if unknown:
+        raise UserError(f"manager recipe {recipe.name}: unknown train keys {sorted(unknown)}; known: {sorted(given)}")
+    k = {n: (v if v is not None else recipe.train.get(n)) for n, v in given.items()}
+    k = {**{"iterations": 40, "num_envs": 4, "steps_per_env": 16, "perturb": (), "eval_every": 5,
+            "eval_episodes": 20, "patience": 6, "entropy_floor": 0.0},
+         **{n: v for n, v in k.items() if v is not None}}
+    perturb = () if tuple(k["perturb"]) == ("none",) else tuple(k["perturb"])
+    if k["iterations"] < 1 or k["num_envs"] < 1 or k["steps_per_env"] < 1:
+        raise UserError("--iterations, --num-envs and --steps-per-env must each be at least 1")
     if spec.multi_object and (object is not None or perturb):
         raise UserError(f"--object and --perturb are for single-object tasks; {spec.name} has {', '.join(spec.objects)}")
     max_decisions = training_decision_limit(spec) if max_decisions is None else max_decisions
@@ -423,15 +441,23 @@ def train_manager(task: str = "pick_place", *, run_dir: Optional[str] = None, it
         raise UserError("--max-decisions must be at least 1")
     if step_cost < 0:
         raise UserError("--step-cost is a cost: give a value >= 0")
+    ppo_keys = {**recipe.ppo, **(ppo or {})}
+    own = {f.name for f in fields(TrainManagerConfig)}
+    bad = sorted(set(ppo_keys) - own)
+    if bad:
+        raise UserError(f"unknown PPO settings {bad} (manager recipe {recipe.name}); see hrl.train.manager_ppo."
+                        "TrainManagerConfig for the fields")
+    steps = k["num_envs"] * k["steps_per_env"]
+    ppo_keys.setdefault("num_mini_batches", min(4, steps))
     cfg = TrainManagerConfig(
-        iterations=iterations, num_envs=num_envs, num_steps_per_env=steps_per_env, seed=seed,
+        iterations=k["iterations"], num_envs=k["num_envs"], num_steps_per_env=k["steps_per_env"], seed=seed,
         **({"run_dir": str(run_dir)} if run_dir is not None else {}), resume=resume, task=spec.name, object=object,
         perturb=tuple(str(p) for p in parse_perturbs(list(perturb))),
         reach_checkpoint=None if reach_checkpoint is None else str(reach_checkpoint),
         place_checkpoint=None if place_checkpoint is None else str(place_checkpoint),
         reach_recovery_checkpoint=None if reach_recovery_checkpoint is None else str(reach_recovery_checkpoint),
         env=ManagerEnvConfig(max_decisions=max_decisions, mask_invalid=mask_invalid, step_cost=step_cost),
-        num_mini_batches=min(4, num_envs * steps_per_env), eval_every=eval_every, eval_episodes=eval_episodes,
-        patience=patience, entropy_floor=entropy_floor,
+        eval_every=k["eval_every"], eval_episodes=k["eval_episodes"], patience=k["patience"],
+        entropy_floor=k["entropy_floor"], recipe=recipe.name, **ppo_keys,
     )
-    return ppo(cfg)
+    return ppo_train(cfg)

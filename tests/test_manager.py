@@ -406,3 +406,40 @@ def test_the_entropy_floor_raises_the_coefficient_while_the_entropy_is_below_it(
     coefs = [e.value for e in acc.Scalars("Train/entropy_coef")]
     assert coefs == pytest.approx([0.015, 0.0225, 0.03375])
     assert ENTROPY_MAX_FACTOR * 0.01 >= max(coefs)
+
+
+# ---------------------------------------------------------------------------- manager recipes (hrl train-manager defaults)
+def _captured_config(monkeypatch, task: str, **kw):
+    """The TrainManagerConfig `api.train_manager` would train with (the training itself replaced)."""
+    import hrl.train.manager_ppo as mp
+    from hrl import api
+
+    seen = {}
+    monkeypatch.setattr(mp, "train_manager", lambda cfg: seen.setdefault("cfg", cfg))
+    api.train_manager(task, **kw)
+    return seen["cfg"]
+
+
+def test_train_manager_with_no_flags_trains_the_tasks_recipe(monkeypatch):
+    import json
+    from importlib import resources
+
+    sort = json.loads(resources.files("hrl.recipes").joinpath("manager_sort.json").read_text())
+    for task in ("sort", "sort_can_bread"):  # the two-object variants train as sort does
+        cfg = _captured_config(monkeypatch, task)
+        assert (cfg.iterations, cfg.num_envs, cfg.num_steps_per_env) == (
+            sort["train"]["iterations"], sort["train"]["num_envs"], sort["train"]["steps_per_env"])
+        assert cfg.entropy_floor == sort["train"]["entropy_floor"] and cfg.recipe == "sort"
+        assert cfg.num_mini_batches == sort["ppo"]["num_mini_batches"] and cfg.learning_rate == sort["ppo"]["learning_rate"]
+    cfg = _captured_config(monkeypatch, "pick_place")
+    assert cfg.perturb == ("drop:0.3",) and cfg.recipe == "pick_place" and cfg.eval_episodes == 50
+    assert cfg.num_mini_batches == 4  # rsl-rl's default where the recipe says nothing
+
+
+def test_a_flag_overrides_one_setting_of_the_recipe(monkeypatch):
+    cfg = _captured_config(monkeypatch, "pick_place", iterations=3, perturb=("none",), ppo={"learning_rate": 5e-4})
+    assert cfg.iterations == 3 and cfg.perturb == () and cfg.learning_rate == 5e-4 and cfg.num_envs == 4
+    from hrl.errors import UserError
+
+    with pytest.raises(UserError, match="unknown PPO settings"):
+        _captured_config(monkeypatch, "pick_place", ppo={"learning_rat": 1e-3})

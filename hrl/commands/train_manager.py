@@ -3,7 +3,11 @@
 Each decision runs the chosen option to its end in a robosuite pick_place env (about 1 s of CPU per episode), so
 keep --num-envs and --iterations small on a laptop. The run folder gets checkpoints (model_<iteration>.pt, written
 atomically), TensorBoard logs (`tensorboard --logdir DIR`), rsl-rl's console log (rsl_rl.log) and config.json.
-Use the result with `hrl run --manager learned --manager-checkpoint DIR/model_<iteration>.pt`.
+Use the result with `hrl run --manager learned --manager-checkpoint DIR/best.pt` (the best of its greedy
+evaluations on validation seeds; DIR/model_<iteration>.pt is where training ended).
+
+With no flags, a task trains with its manager recipe (hrl/recipes/manager*.json): what trained the manager that
+ships with it. Each flag overrides one setting of the recipe.
 """
 
 from __future__ import annotations
@@ -22,10 +26,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--task", default="pick_place",
                    help="the task (envs.tasks): pick_place (default), or sort (all four objects), sort_can_bread, "
                         "sort_cereal_milk: the manager then chooses (option, object) pairs, e.g. reach:can")
-    p.add_argument("--iterations", type=int, default=50, help="PPO iterations (with --resume: this many more; default 50)")
-    p.add_argument("--num-envs", type=int, default=2, help="pick_place envs stepped in turn (default 2)")
-    p.add_argument("--steps-per-env", type=int, default=16,
-                   help="decisions per env per iteration (default 16; one decision runs one whole option)")
+    p.add_argument("--iterations", type=int, default=None,
+                   help="PPO iterations at most (with --resume: this many more; default: the task's recipe, 40 for "
+                        "pick_place, 60 for sort)")
+    p.add_argument("--num-envs", type=int, default=None, help="envs stepped in turn (default: the task's recipe, 4)")
+    p.add_argument("--steps-per-env", type=int, default=None,
+                   help="decisions per env per iteration (one decision runs one whole option; default: the task's "
+                        "recipe, 16 for pick_place, 8 for sort)")
     p.add_argument("--seed", type=int, default=0, help="seed of the envs and the network (default 0)")
     p.add_argument("--run-dir", default="logs/train-manager", metavar="DIR",
                    help="where checkpoints, TensorBoard logs and config.json go (default logs/train-manager)")
@@ -52,15 +59,19 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="mask options that cannot start out of the policy (default on); with --no-mask-invalid they "
                         "may be chosen and fail at once with a small penalty")
     p.add_argument("--perturb", action="append", default=None, metavar="KIND:P",
-                   help="train under a perturbation: drop:P or miss:P (P in [0, 1]); may be given once per kind")
-    p.add_argument("--eval-every", type=int, default=5, metavar="N",
+                   help="train under a perturbation: drop:P or miss:P (P in [0, 1]); may be given once per kind "
+                        "(default: the task's recipe, drop:0.3 for pick_place; none: no perturbation)")
+    p.add_argument("--eval-every", type=int, default=None, metavar="N",
                    help="greedy validation evaluation every N iterations, kept as best.pt when it is the best so far "
-                        "(Eval/placed in TensorBoard; 0: none; default 5)")
-    p.add_argument("--eval-episodes", type=int, default=20, help="episodes per evaluation (validation seeds; default 20)")
-    p.add_argument("--patience", type=int, default=6,
-                   help="stop after this many evaluations without a new best (0: never; default 6)")
-    p.add_argument("--entropy-floor", type=float, default=0.0, metavar="NATS",
-                   help="raise the entropy coefficient while the policy's mean entropy is below this (default 0: off)")
+                        "(Eval/placed in TensorBoard; 0: none; default: the task's recipe, 5 for pick_place, 10 for sort)")
+    p.add_argument("--eval-episodes", type=int, default=None,
+                   help="episodes per evaluation (validation seeds; default: the task's recipe, 50)")
+    p.add_argument("--patience", type=int, default=None,
+                   help="stop after this many evaluations without a new best (0: never; default: the task's recipe, "
+                        "6 for pick_place, 3 for sort)")
+    p.add_argument("--entropy-floor", type=float, default=None, metavar="NATS",
+                   help="raise the entropy coefficient while the policy's mean entropy is below this (0: off; "
+                        "default: the task's recipe, off for pick_place, 0.5 for sort)")
 
 
 def main(args: argparse.Namespace) -> int:
@@ -76,7 +87,7 @@ def main(args: argparse.Namespace) -> int:
           + f", place={place_ck or 'scripted'}")
     res = api.train_manager(args.task, run_dir=args.run_dir, iterations=args.iterations, num_envs=args.num_envs,
                             steps_per_env=args.steps_per_env, seed=args.seed, resume=args.resume, object=args.object,
-                            perturb=args.perturb or (), reach_checkpoint=reach_ck, place_checkpoint=place_ck,
+                            perturb=args.perturb, reach_checkpoint=reach_ck, place_checkpoint=place_ck,
                             reach_recovery_checkpoint=recovery_ck, max_decisions=args.max_decisions,
                             step_cost=args.step_cost, mask_invalid=args.mask_invalid, eval_every=args.eval_every,
                             eval_episodes=args.eval_episodes, patience=args.patience, entropy_floor=args.entropy_floor)

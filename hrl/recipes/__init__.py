@@ -10,7 +10,7 @@ from the config itself, for `--help`, checkpoints and RESULTS.
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from importlib import resources
 from typing import Any, Mapping
 
@@ -24,6 +24,9 @@ RECIPES: dict[tuple[str, str], str] = {
     ("reach", "nstep"): "reach_nstep.json",
     ("place", "default"): "place.json",
     ("place", "paper"): "place_paper.json",
+    # the learned manager's PPO (`hrl train-manager --task T`): one recipe per task, else by kind (`manager_recipe`)
+    ("manager", "pick_place"): "manager.json",
+    ("manager", "sort"): "manager_sort.json",
 }
 
 
@@ -35,6 +38,8 @@ class Recipe:
     train: dict[str, Any]
     sac: dict[str, Any]
     needs: tuple[str, ...]
+    ppo: dict[str, Any] = field(default_factory=dict)
+    """A manager recipe's PPO settings (`TrainManagerConfig` fields); its `train` holds `api.train_manager`'s keys."""
 
 
 def names(option: str) -> list[str]:
@@ -49,7 +54,14 @@ def load(option: str, name: str = "default") -> Recipe:
     text = resources.files(__name__).joinpath(RECIPES[(option, name)]).read_text(encoding="utf-8")
     d = json.loads(text)
     return Recipe(option, name, d["description"], dict(d.get("train", {})), dict(d.get("sac", {})),
-                  tuple(d.get("needs", ())))
+                  tuple(d.get("needs", ())), dict(d.get("ppo", {})))
+
+
+def manager_recipe(task: str, multi_object: bool) -> Recipe:
+    """The learned manager's training recipe for `task`: its own where one is packaged, else that of its kind
+    (`sort` for a multi-object task, `pick_place` for a single-object one)."""
+    name = task if ("manager", task) in RECIPES else ("sort" if multi_object else "pick_place")
+    return load("manager", name)
 
 
 def beyond_paper(train: Mapping[str, Any], sac: Mapping[str, Any]) -> list[str]:
@@ -82,7 +94,7 @@ def help_text(option: str | None = None) -> str:
     """One line per recipe: option, name and what it adds to the paper."""
     lines = []
     for (o, n) in RECIPES:
-        if option is None or o == option:
+        if (option is None and o != "manager") or o == option:
             r = load(o, n)
             lines.append(f"  {o} {n}: {r.description}")
     return "\n".join(lines)

@@ -105,6 +105,8 @@ class TrainManagerConfig:
     """Stop after this many evaluations in a row without a new best (0: never stop early)."""
     entropy_floor: float = 0.0
     """Mean policy entropy (nats) below which the entropy coefficient is raised (0: a fixed coefficient)."""
+    recipe: Optional[str] = None
+    """The manager recipe (`hrl.recipes`) the settings came from, for the record; None: set by hand."""
     device: str = "cpu"
     progress: bool = True
     """Show a progress bar on a terminal (a line every tenth of the run otherwise)."""
