@@ -83,15 +83,14 @@ class PickPlaceEnv(gym.Env):
         align_weight: float = 0.0,
     ) -> None:
         #: The task, as data (`envs.tasks.Task`).
-        self.task_spec: Task = task if isinstance(task, Task) else get_task(task)
-        self.task = self.task_spec.name
-        if self.task_spec.multi_object and object is not None:
-            raise UserError(f"the {self.task} task has all its objects in the scene "
-                            f"({', '.join(self.task_spec.objects)}); `object` fixes the object of a single-object task")
+        self.task: Task = task if isinstance(task, Task) else get_task(task)
+        if self.task.multi_object and object is not None:
+            raise UserError(f"the {self.task.name} task has all its objects in the scene "
+                            f"({', '.join(self.task.objects)}); `object` fixes the object of a single-object task")
         self.fixed_object = object
         #: Episode length in control steps: 300 for reach and place (section 6); pick_place chains
         #: reach, grasp, place and release, so it gets PICK_PLACE_HORIZON (`envs.tasks`).
-        self.horizon = horizon if horizon is not None else self.task_spec.horizon
+        self.horizon = horizon if horizon is not None else self.task.horizon
         self.torque_scale = torque_scale
         self.require_held = require_held
         if yaw_weight < 0:
@@ -122,7 +121,9 @@ class PickPlaceEnv(gym.Env):
         self._object_rng = np.random.default_rng(None if seed is None else [seed, 7])
         self._setup_refs()
         #: robosuite object index (its object_id and target bin) of each object of a multi-object task.
-        self._task_ids: tuple[int, ...] = tuple(self.object_index(o) for o in (self.task_spec.objects or ()))
+        self._task_ids: tuple[int, ...] = tuple(self.object_index(o) for o in (self.task.objects or ()))
+        #: robosuite's index of the selected object: the episode's own in a single-object task, the one `select`
+        #: chose in a multi-object task.
         self._active: int = self._task_ids[0] if self._task_ids else 0
         #: robosuite's home pose of the arm (rad), for info["home_error"] in multi-object tasks
         self._q_home = np.asarray(self.robosuite.robots[0].init_qpos, dtype=np.float64)
@@ -150,7 +151,7 @@ class PickPlaceEnv(gym.Env):
 
     def _make_robosuite(self, object: Optional[str], seed: Optional[int], torque_scale: float) -> Any:
         """The robosuite environment underneath (`envs.scene.make_pick_place`)."""
-        return make_pick_place(object, seed, torque_scale, all_objects=self.task_spec.multi_object)
+        return make_pick_place(object, seed, torque_scale, all_objects=self.task.multi_object)
 
     @staticmethod
     def robosuite_args(task: Task, object: Optional[str], torque_scale: float = TORQUE_SCALE) -> tuple[str, dict]:
@@ -213,7 +214,8 @@ class PickPlaceEnv(gym.Env):
         return tuple(out)
 
     def _setup_object(self) -> None:
-        i = self._active if self.task_spec.multi_object else self._episode_object()
+        """The selected object's name, bin, body, model and P_place, from `_active`."""
+        i = self._active
         self.object_name: str = self.SCENE_OBJECTS[i]
         self.target_bin: int = i
         self._obj_body = self._object_body(i)
@@ -225,17 +227,16 @@ class PickPlaceEnv(gym.Env):
     @property
     def objects(self) -> tuple[str, ...]:
         """The objects of this episode: the task's, or the one drawn for a single-object task."""
-        return self.task_spec.objects if self.task_spec.multi_object else (self.object_name,)
+        return self.task.objects or (self.object_name,)
 
     def select(self, name: str) -> None:
         """Make `name` the selected object: its grasp point, pose and release point fill the Eq. 9 slots
         (s_pick, s_pick_rel, p_place, p_place_rel), and the goal, the grasp check and Eq. 20/21 refer to it.
         The observation and info of the current state are refreshed (`last_obs`, `last_info`)."""
         if name not in self.objects:
-            raise UserError(f"object {name!r} is not in the {self.task} task; its objects: {', '.join(self.objects)}")
-        if self.task_spec.multi_object:
-            self._active = self.object_index(name)
-            self._setup_object()
+            raise UserError(f"object {name!r} is not in the {self.task.name} task; its objects: {', '.join(self.objects)}")
+        self._active = self.object_index(name)  # a single-object task's one object: unchanged
+        self._setup_object()
         if not self._needs_reset:
             obs = self.observe()
             self.last_obs, self.last_info = obs, self._info(obs)
@@ -262,7 +263,7 @@ class PickPlaceEnv(gym.Env):
     def robosuite_success(self) -> bool:
         """robosuite's own success check: `_check_success()` itself for the four-object task, its per-object check
         over the episode's objects otherwise (the others are out of the scene)."""
-        if self.task_spec.multi_object and len(self.objects) == len(self.SCENE_OBJECTS):
+        if self.task.multi_object and len(self.objects) == len(self.SCENE_OBJECTS):
             return bool(self.robosuite._check_success())
         return all(self.robosuite_placed_objects().values())
 
@@ -383,7 +384,7 @@ class PickPlaceEnv(gym.Env):
 
     def goal(self, held: bool) -> tuple[np.ndarray, Any]:
         """Eq. 16-17: the goal position and weights for this task (pick_place switches once held)."""
-        return self.task_spec.goal(self, held)
+        return self.task.goal(self, held)
 
     # ------------------------------------------------------------------ stepping
     def check_action(self, action: Any) -> np.ndarray:
@@ -424,10 +425,10 @@ class PickPlaceEnv(gym.Env):
         datasets store it) with `object` selected (a single-object task: the episode's object; default: as is), and
         return the Eq. 9 observation (52,) of that state."""
         if object is not None:
-            if self.task_spec.multi_object:
+            if self.task.multi_object:
                 self.select(object)
-            else:
-                self.robosuite.object_id = self.object_index(object)
+            else:  # the episode's object, robosuite's own included (its checks read it)
+                self.robosuite.object_id = self._active = self.object_index(object)
                 self._setup_object()
         sim = self.robosuite.sim
         sim.set_state_from_flattened(np.asarray(state, dtype=np.float64))
@@ -438,15 +439,13 @@ class PickPlaceEnv(gym.Env):
         """The step info for observation `obs` of the current state; `object_held` is robosuite's grasp check
         on the selected object (among several objects, from the one check of every object)."""
         p_ee, p_pick = obs[P_EE], obs[P_PICK]
-        multi = self.task_spec.multi_object
-        if multi:
-            hs = self.held_objects()
-            placed = self.placed_objects()
+        multi = self.task.multi_object
+        hs, placed = self.held_objects(), self.placed_objects()  # one object's in a single-object task
         info = {
             "object": self.object_name,
             "target_bin": self.target_bin,
-            "object_held": hs[self.object_name] if multi else self.object_held(),
-            "object_placed": placed[self.object_name] if multi else self.object_placed(),
+            "object_held": hs[self.object_name],
+            "object_placed": placed[self.object_name],
             "object_placed_robosuite": self._placement.robosuite_placed(self.target_bin),
             "fingers_on_object": self.fingers_on(),
             "reach_eq20": reach_done(p_ee, p_pick),
@@ -468,8 +467,8 @@ class PickPlaceEnv(gym.Env):
         if self._needs_reset:
             raise RuntimeError("call reset() before step(): the episode has ended or never started")
         a = self.check_action(action)
-        if self.task_spec.gripper is not None:
-            a[7] = self.task_spec.gripper
+        if self.task.gripper is not None:
+            a[7] = self.task.gripper
         self.advance(a)
         self._t += 1
         obs = self.observe()
@@ -487,7 +486,7 @@ class PickPlaceEnv(gym.Env):
                 terms["r_align"] = align_term(e, float(np.hypot(d[0], d[1])), float(d[2]), self.align_weight)
         info["reward_terms"] = terms
         info["dist_to_goal"] = float(np.linalg.norm(d))
-        terminated = self.task_spec.termination(self, info)
+        terminated = self.task.termination(self, info)
         truncated = (not terminated) and self._t >= self.horizon
         self._needs_reset = terminated or truncated
         self.last_obs, self.last_info = obs, info
@@ -498,19 +497,19 @@ class PickPlaceEnv(gym.Env):
         if seed is not None:
             reseed(self.robosuite, seed)
             self._object_rng = np.random.default_rng([seed, 7])
-        held_start = self.task_spec.start == "held"
+        held_start = self.task.start == "held"
         produced = held_start or self._start_state is not None
         tries = self.max_start_tries if produced and (not held_start or self.require_held) else 1
         for _ in range(tries):
-            if self.fixed_object is None and not self.task_spec.multi_object:
+            if self.fixed_object is None and not self.task.multi_object:
                 self._draw_object()
             if self._fast is not None:
                 fast_reset(self.robosuite)
             else:
                 self.robosuite.reset()
-            if self.task_spec.multi_object:
+            if self.task.multi_object:
                 self._clear_other_objects()
-                self._active = self._task_ids[0]
+            self._active = self._task_ids[0] if self._task_ids else self._episode_object()
             self._setup_object()
             self._mark_start()  # the home pose, for the producer's own reach
             if not produced:
@@ -520,10 +519,10 @@ class PickPlaceEnv(gym.Env):
                 break
         else:
             if not held_start:
-                raise RuntimeError(f"{self.task} task: the start-state producer gave no usable start state in "
+                raise RuntimeError(f"{self.task.name} task: the start-state producer gave no usable start state in "
                                    f"{tries} tries; check its settings (see `hrl.train.producers`)")
             raise RuntimeError(
-                f"{self.task} task: the start-state producer failed to grasp the object in {tries} tries; "
+                f"{self.task.name} task: the start-state producer failed to grasp the object in {tries} tries; "
                 "check the reach policy (or pass require_held=False to start without the object)"
             )
         self._t = 0

@@ -22,7 +22,7 @@ class OptionEnv(Protocol):
     """What options and managers may read or call on the (unwrapped) env."""
 
     # --- the episode
-    task_spec: Task
+    task: Task
     """The task, as data (`envs.tasks.Task`): its objects, goal, termination, horizon, option sequence."""
     horizon: int
     """Control steps (1/20 s) per episode."""

@@ -149,7 +149,7 @@ def _finish(res: EpisodeResult, base: Any, objects: tuple[str, ...], multi: bool
     """Fill the episode's outcome from the env's end state: the strict criterion, robosuite's check beside it, the
     final contact state and where each object lies (fake envs in unit tests may lack the placement methods)."""
     # the task's own success criterion (`envs.tasks.Task.success`); a test double's spec may have none
-    success = getattr(getattr(base, "task_spec", None), "success", None) or (
+    success = getattr(getattr(base, "task", None), "success", None) or (
         lambda env: env.all_placed() if multi else env.object_placed())
     if multi:
         res.objects_placed = dict(base.placed_objects())

@@ -91,7 +91,7 @@ def test_lift_reach_trains_and_evaluates_on_its_own_task(tmp_path):
     from envs.lift import LiftEnv
 
     env = tr.env.envs[0].unwrapped
-    assert isinstance(env, LiftEnv) and env.task == "lift_reach"
+    assert isinstance(env, LiftEnv) and env.task.name == "lift_reach"
     assert tr.train() == 0 and len(tr.demos) == 60 and env.object_name == "cube"
     res = api.evaluate_option("reach", None, 4, 7, task="lift_reach")
     assert res["task"] == "lift_reach" and set(res["per_object"]) == {"cube"} and res["success_rate"] == 1.0

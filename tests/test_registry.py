@@ -163,7 +163,7 @@ def test_gymnasium_ids_come_from_the_task_table_and_a_new_task_gets_one():
     envs.register_task(short)
     try:
         env = gymnasium.make("hrl/PickPlaceShort-v0", object="can")
-        assert env.unwrapped.task_spec is short and env.unwrapped.horizon == 50
+        assert env.unwrapped.task is short and env.unwrapped.horizon == 50
         env.close()
     finally:
         TASKS.pop("pick_place_short")

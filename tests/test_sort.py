@@ -133,7 +133,7 @@ class FakeSortEnv(gym.Env):
     class _Spec:
         multi_object = True
 
-    task_spec = _Spec()
+    task = _Spec()
     objects = ("a", "b")
 
     def __init__(self) -> None:
@@ -256,7 +256,7 @@ def test_pick_place_option_runs_its_parts_and_puts_one_object_in_its_bin(sort_en
     from options.runner import run_option
 
     env = sort_env
-    (pp,) = task_options(env.task_spec, SHIPPED["reach"], SHIPPED["place"], SHIPPED["reach_recovery"], learned=True)
+    (pp,) = task_options(env.task, SHIPPED["reach"], SHIPPED["place"], SHIPPED["reach_recovery"], learned=True)
     assert pp.name == "pick_place" and [p.name for p in pp.parts] == ["home", "reach", "grasp", "place", "release"]
     env.reset(seed=5)
     env.select("bread")
@@ -404,7 +404,7 @@ def test_the_compound_options_parts_are_in_the_mcap_timeline(sort_env, tmp_path)
     from hrl.mcaplog import EpisodeLogger, episode_outcome, read_report
 
     env = sort_env
-    options = task_options(env.task_spec, None, None, None, learned=True)  # scripted parts
+    options = task_options(env.task, None, None, None, learned=True)  # scripted parts
     path = tmp_path / "ep.mcap"
     with EpisodeLogger(path, env, {"seed": 5}) as log:
         res = run_episode(env, FixedOrderManager(("cereal", "milk"), ("pick_place",), passes=1), options, seed=5,

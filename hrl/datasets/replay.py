@@ -32,7 +32,7 @@ def replay_states(path: str | Path, demo: str, task: str = "pick_place") -> floa
     env = envs.make(task, seed=0)
     try:
         env.reset(seed=0)
-        multi = env.task_spec.multi_object
+        multi = env.task.multi_object
         worst = 0.0
         for i, (s, o) in enumerate(zip(states, obs)):
             # the object is selected at the first state: a goal that depends on where the episode started (Lift's,

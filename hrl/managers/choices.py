@@ -14,7 +14,7 @@ from options.base import Option
 
 def is_multi_object(env: Any) -> bool:
     """Whether `env`'s task has several objects in the scene (False for fake envs without a task spec)."""
-    return bool(getattr(getattr(env.unwrapped, "task_spec", None), "multi_object", False))
+    return bool(getattr(getattr(env.unwrapped, "task", None), "multi_object", False))
 
 
 def select_choice(env: Any, c: Choice, obs: np.ndarray, info: Mapping[str, Any]

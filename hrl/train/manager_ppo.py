@@ -200,7 +200,7 @@ def real_copy_factory(cfg: TrainManagerConfig) -> CopyFactory:
         from hrl.defaults import task_options
 
         env = envs.make(cfg.task, seed=cfg.seed + i, object=cfg.object)
-        options = task_options(env.task_spec, *(None if c is None else Path(c) for c in
+        options = task_options(env.task, *(None if c is None else Path(c) for c in
                                                 (cfg.reach_checkpoint, cfg.place_checkpoint,
                                                  cfg.reach_recovery_checkpoint)), learned=True)
         return apply_perturbations(env, options, parse_perturbs(cfg.perturb), seed=cfg.seed + i)
