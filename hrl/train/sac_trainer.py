@@ -12,6 +12,7 @@ from typing import Any, Optional
 import gymnasium as gym
 import numpy as np
 
+from envs.layout import ACT_DIM, OBS_DIM
 from hrl.atomic import write_text_atomic
 from hrl.errors import CheckpointError
 from hrl.runlock import RunLock, refuse_existing_run
@@ -88,9 +89,9 @@ class Trainer:
         if not resume:
             refuse_existing_run(self.run_dir, RUN_MARKERS, f"hrl train-option {cfg.option}")
         self.run_dir.mkdir(parents=True, exist_ok=True)
-        self.env = make_option_vec(cfg, cfg.num_envs)
-        obs_dim = self.env.single_observation_space.shape[0]
-        act_dim = self.env.single_action_space.shape[0]
+        #: The training envs of the serial loop; None with the async collector, whose process steps its own.
+        self.env: Optional[Any] = make_option_vec(cfg, cfg.num_envs) if cfg.collector != "async" else None
+        obs_dim, act_dim = OBS_DIM, ACT_DIM  # Eq. 9 and Eq. 10-11
         self.agent = SACAgent(obs_dim, act_dim, sac)
         self.buffer = ReplayBuffer(obs_dim, act_dim, sac.buffer_size)
         #: The demonstrations alone, for the behaviour-cloning term (sac.bc_weight > 0).
@@ -239,7 +240,8 @@ class Trainer:
         final = self.save()
         ckpt.export_policy(final, self.run_dir / "policy.pt")
         write_text_atomic(self.run_dir / "curve.json", json.dumps(self.curve, indent=1))
-        self.env.close()
+        if self.env is not None:
+            self.env.close()
         return 0
 
     def _serial_loop(self) -> None:
@@ -282,7 +284,6 @@ class Trainer:
 
         from hrl.parallel import default_workers
 
-        self.env.close()  # the collector process has its own
         # the collector takes one core; the learner's intra-op threads get the rest
         torch.set_num_threads(max(1, min(self.sac.torch_threads or torch.get_num_threads(), default_workers() - 1)))
         col = AsyncCollector(self.cfg, self.sac, self.agent, self.step, self.episode)
