@@ -71,7 +71,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "6 for pick_place, 3 for sort)")
     p.add_argument("--entropy-floor", type=float, default=None, metavar="NATS",
                    help="raise the entropy coefficient while the policy's mean entropy is below this (0: off; "
-                        "default: the task's recipe, off for pick_place, 0.5 for sort)")
+                        "default: the task's recipe, off for pick_place, 0.3 for sort)")
 
 
 def main(args: argparse.Namespace) -> int:
