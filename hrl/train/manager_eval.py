@@ -72,8 +72,9 @@ class Validation:
         new = self.best is None or rate > self.best["placed"]
         if new:
             runner.save(str(self.run_dir / "best.pt"), infos={"eval": {"iteration": it, "placed": rate}})
+            history = [] if self.best is None else self.best.get("history", [])  # every evaluation, not only since
             self.best = {"iteration": it, "placed": rate, "checkpoint": "best.pt", "since": 0,
-                         "episodes": self.cfg.eval_episodes, "first_seed": self.cfg.eval_seed}
+                         "episodes": self.cfg.eval_episodes, "first_seed": self.cfg.eval_seed, "history": history}
         else:
             self.best["since"] = int(self.best.get("since", 0)) + 1
         self.best.setdefault("history", []).append([it, rate])
