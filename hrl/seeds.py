@@ -71,8 +71,9 @@ def scripted_place_seed(obj: str) -> int:
     return SCRIPTED_PLACE_BASE + PER_OBJECT_OFFSETS[obj]
 
 
-#: Test seeds of the Lift family (issue 26), above the per-object block: the scripted pipeline, the trained reach's
-#: Eq. 20 table (`hrl eval-option reach --task lift_reach --seed`) and the fixed pipeline with that reach.
+#: Test seeds of the Lift family (issue 26): the scripted pipeline, the trained reach's Eq. 20 table (`hrl eval-option
+#: reach --task lift_reach --seed`) and the fixed pipeline with that reach. Its numbers are those of the scripted place's
+#: block, on another scene (robosuite's Lift, not PickPlace), so no episode is shared; a new block starts at 80.
 LIFT_BASE: int = TEST_BASE + 70 * TRIAL_STRIDE
 LIFT_OFFSETS: dict[str, int] = {"scripted": 0, "reach": 100_000, "fixed": 200_000}
 
@@ -80,3 +81,8 @@ LIFT_OFFSETS: dict[str, int] = {"scripted": 0, "reach": 100_000, "fixed": 200_00
 def lift_seed(table: str) -> int:
     """The first reset seed of a Lift table."""
     return LIFT_BASE + LIFT_OFFSETS[table]
+
+
+#: Test seeds of the recorded-demonstrations measurement (issue 25: 1,000 learned-manager episodes recorded and
+#: replayed, `scripts/dataset_1000.py`).
+DATASET_BASE: int = TEST_BASE + 80 * TRIAL_STRIDE
