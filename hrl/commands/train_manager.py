@@ -105,7 +105,8 @@ def main(args: argparse.Namespace) -> int:
          "--scripted" if reach_ck is None and place_ck is None else ""]
     ).strip()
     task_flag = f" --task {args.task}" if args.task != "pick_place" else ""
-    print(f"evaluate:   hrl run{task_flag} --manager learned --manager-checkpoint {res.checkpoint} {same}".rstrip())
+    chosen = res.run_dir / "best.pt" if res.best is not None else res.checkpoint
+    print(f"evaluate:   hrl run{task_flag} --manager learned --manager-checkpoint {chosen} {same}".rstrip())
     return 0
 
 
