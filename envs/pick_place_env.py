@@ -125,7 +125,7 @@ class PickPlaceEnv(gym.Env):
         #: robosuite's index of the selected object: the episode's own in a single-object task, the one `select`
         #: chose in a multi-object task.
         self._active: int = self._task_ids[0] if self._task_ids else 0
-        #: robosuite's home pose of the arm (rad), for info["home_error"] in multi-object tasks
+        #: robosuite's home pose of the arm (rad), for info["home_error"] (the largest joint error from it)
         self._q_home = np.asarray(self.robosuite.robots[0].init_qpos, dtype=np.float64)
 
     # ------------------------------------------------------------------ references
@@ -452,6 +452,7 @@ class PickPlaceEnv(gym.Env):
             "place_eq21": place_done(p_ee, self.p_place),
             "object_in_hand": bool(np.linalg.norm(p_ee - p_pick) < DROP_DISTANCE),
             "multi_object": multi,  # several objects in the scene: the keys below are there too
+            "home_error": float(np.abs(self.data.qpos[self.refs.qpos_idx] - self._q_home).max()),
         }
         if multi:
             info.update({
@@ -459,7 +460,6 @@ class PickPlaceEnv(gym.Env):
                 "all_placed": all(placed.values()),
                 "any_held": any(hs.values()),
                 "object_upright": self.object_rest_state(self.data) in ("upright", "moving"),
-                "home_error": float(np.abs(self.data.qpos[self.refs.qpos_idx] - self._q_home).max()),
             })
         return info
 

@@ -83,8 +83,14 @@ class PlaceOption(_PolicyOption):
         return Reason.SUCCESS if place_done(obs[P_EE], obs[_P_PLACE]) else None  # Eq. 21
 
 
+#: rad: with every arm joint within this of its home angle (info["home_error"]; `options.home.TOLERANCE`, "home
+#: reached") the grasp cannot start. robosuite's start noise is 0.02 rad.
+GRASP_HOME_TOLERANCE: float = 0.1
+
+
 class GraspOption(Option):
-    """Section 4.3: joints held still (braked, `envs.scripted.grasp_action`), gripper closing at +0.5.
+    """Section 4.3: joints held still (braked, `envs.scripted.grasp_action`), gripper closing at +0.5. It can start
+    with the hand empty and open, away from the home pose.
 
     Succeeds once robosuite's grasp check has held for `hold_steps` steps (the grip force builds);
     fails when the fingers have closed without the object, or when the budget is spent.
@@ -98,10 +104,12 @@ class GraspOption(Option):
         self._held = 0
 
     def can_start(self, obs: np.ndarray, info: Mapping[str, Any]) -> bool:
-        # Anywhere the hand is empty and open: closing early is allowed (and fails), which the
-        # `miss` perturbation and a learned manager rely on.
+        # The hand empty and open, and the arm away from its home pose: closing short of Eq. 20 is allowed (and
+        # may fail), which the `miss` perturbation relies on; closing at home, before any reach, is not (a learned
+        # manager that did so started every reach with the fingers shut).
         q = obs[GRIPPER_QPOS]
-        return not info.get("object_held", False) and (q[0] - q[1]) > 2 * CLOSED_WIDTH
+        away = float(info.get("home_error", np.inf)) > GRASP_HOME_TOLERANCE
+        return away and not info.get("object_held", False) and (q[0] - q[1]) > 2 * CLOSED_WIDTH
 
     def start(self, env: Any) -> None:
         self._held = 0

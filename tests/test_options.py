@@ -27,7 +27,7 @@ def test_grasp_holds_a_can_between_open_fingers(pick_can):
     assert run_reach(env)  # the scripted reacher puts the open fingers around the can on the table
     obs = env.observe()
     assert np.linalg.norm(obs[:3] - env.p_pick()) < 0.02 and not env.object_held()
-    res = run_option(env, GraspOption(), obs, dict(env.last_info, object_held=False))
+    res = run_option(env, GraspOption(), obs, dict(env._info(obs), object_held=False))
     assert res.reason is Reason.SUCCESS, res
     assert env.object_held()
     # joints held still: the grip site hardly moves while the fingers close
@@ -52,13 +52,42 @@ def test_grasp_brakes_a_moving_arm_to_a_stop(pick_can):
 
 
 def test_grasp_fails_on_empty_air(pick_can):
+    """Closed short of Eq. 20 (the scripted reach stopped 6-12 cm above the can, where the `miss` perturbation ends a
+    reach), the fingers close on air: the grasp runs and fails."""
+    from envs.start_states import scripted_reach_action
+
     env = pick_can
     env.reset(seed=0)
-    obs = env.last_obs
-    res = run_option(env, GraspOption(), obs, env.last_info)
+    for _ in range(300):
+        if np.linalg.norm(env.data.site_xpos[env.refs.site_id] - env.p_pick()) < 0.10:
+            break
+        env.advance(env.check_action(scripted_reach_action(env)))
+    obs = env.observe()
+    assert 0.06 < np.linalg.norm(obs[:3] - env.p_pick()) < 0.10
+    res = run_option(env, GraspOption(), obs, dict(env._info(obs), object_held=False))
     assert res.reason is Reason.FAILED
     assert 0 < res.steps <= GraspOption().budget
     assert not env.object_held()
+
+
+def test_grasp_cannot_start_at_home(pick_can):
+    """At the home pose (every joint within robosuite's 0.02 rad start noise of its init_qpos, read here from MuJoCo)
+    the grasp's initiation set does not hold: a manager cannot close the hand before any reach. Moved away, it can."""
+    from options.builtin import GRASP_HOME_TOLERANCE
+
+    env = pick_can
+    for seed in range(3):
+        obs, info = env.reset(seed=seed)
+        q_home = np.asarray(env.robosuite.robots[0].init_qpos)
+        assert np.abs(env.data.qpos[env.refs.qpos_idx] - q_home).max() < 0.05 < GRASP_HOME_TOLERANCE
+        assert not GraspOption().can_start(obs, info)
+        res = run_option(env, GraspOption(), obs, info)
+        assert res.reason is Reason.FAILED and res.steps == 0
+    for _ in range(10):  # the shoulder and elbow swung down a little
+        env.advance(np.array([0, 0.6, 0, -0.6, 0, 0, 0, -1.0]))
+    obs = env.observe()
+    info = env._info(obs)
+    assert info["home_error"] > GRASP_HOME_TOLERANCE and GraspOption().can_start(obs, info)
 
 
 def test_options_without_policy_refuse_with_a_message(reach_can):
