@@ -435,6 +435,20 @@ class PickPlaceEnv(gym.Env):
         sim.forward()
         return self.observe()
 
+    def load_start(self, state: np.ndarray, object: str, gripper: np.ndarray) -> np.ndarray:
+        """Restore a recorded option start (`envs.start_pool`): robosuite's flattened state with `object` selected and
+        the gripper's integrated command (robosuite's `current_action`, which the next steps' gripper action adds to);
+        returns the Eq. 9 observation (52,) there."""
+        obs = self.load_flat_state(state, object)
+        self.robosuite.robots[0].gripper["right"].current_action = np.array(gripper, dtype=np.float64, copy=True)
+        return obs
+
+    def start_record(self) -> tuple[np.ndarray, int, np.ndarray]:
+        """What `load_start` restores, from now: (robosuite's flattened state, the selected object's index, the
+        gripper's integrated command)."""
+        return (np.asarray(self.robosuite.sim.get_state().flatten(), dtype=np.float64), int(self._active),
+                np.array(self.robosuite.robots[0].gripper["right"].current_action, dtype=np.float64, copy=True))
+
     def _info(self, obs: np.ndarray) -> dict[str, Any]:
         """The step info for observation `obs` of the current state; `object_held` is robosuite's grasp check
         on the selected object (among several objects, from the one check of every object)."""

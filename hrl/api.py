@@ -351,7 +351,8 @@ class Hooks:
 def evaluate_option(option: str, checkpoint: Optional[str], episodes: int, seed: int, *,
                     reach_checkpoint: Optional[str] = None, object: Optional[str] = None,
                     log_mcap: Optional[str] = None, num_envs: int = 1, after_drop: float = 0.0,
-                    place_checkpoint: Optional[str] = None, task: Optional[str] = None) -> dict[str, Any]:
+                    place_checkpoint: Optional[str] = None, task: Optional[str] = None,
+                    start_pool: Optional[str] = None) -> dict[str, Any]:
     """Deterministic evaluation of an option policy (`checkpoint` None: the scripted controller): Eq. 20 for reach;
     Eq. 21, placed and drops for place; overall and per object, with the failed episodes' seeds. The dict that
     `hrl eval-option --json` writes."""
@@ -370,9 +371,9 @@ def evaluate_option(option: str, checkpoint: Optional[str], episodes: int, seed:
         raise UserError(f"--after-drop must be a probability in [0, 1], got {after_drop}")
     res = evaluate_checkpoint(option, checkpoint, episodes, seed, reach_checkpoint, object, log_mcap=log_mcap,
                               num_envs=num_envs, after_drop=after_drop, place_checkpoint=place_checkpoint,
-                              task=task)
+                              task=task, start_pool=start_pool)
     res["provenance"] = provenance({option: checkpoint, "reach_for_starts": reach_checkpoint,
-                                    "place_before_drop": place_checkpoint})
+                                    "place_before_drop": place_checkpoint, "start_pool": start_pool})
     return res
 
 
@@ -392,6 +393,14 @@ def train_option(option: str, run_dir: str | Path, *, recipe: str = "default", s
     s.setdefault("seed", seed)
     tc, sc = TrainConfig.from_dict(t, source=f"recipe {option}/{recipe}"), SACConfig.from_dict(s)
     return run_training(tc, sc, run_dir, resume=resume)
+
+
+def record_starts(task: str, option: str, episodes: int, seed: int, **kw: Any) -> Any:
+    """Where `option` starts in `episodes` fixed-manager episodes of `task` (seeds seed, seed+1, ...), as a start pool
+    (`envs.start_pool.StartPool`; `hrl.starts.record_starts` for the keywords: checkpoints, scripted, workers)."""
+    from hrl.starts import record_starts as record
+
+    return record(task, option, episodes, seed, **kw)
 
 
 def train_manager(task: str = "pick_place", *, run_dir: Optional[str] = None, iterations: Optional[int] = None,

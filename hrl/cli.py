@@ -6,11 +6,11 @@ import argparse
 import sys
 from typing import Callable, Optional, Sequence
 
-from hrl.commands import bench, demo, eval_option, reproduce, run, train_manager, train_option
+from hrl.commands import bench, demo, eval_option, record_starts, reproduce, run, train_manager, train_option
 from hrl.commands import inspect as inspect_cmd  # keeps the stdlib name free
 
 #: (module) each with `NAME`, `HELP`, `add_arguments(parser)` and `main(args) -> int`.
-_COMMANDS = (demo, run, train_option, eval_option, train_manager, reproduce, bench, inspect_cmd)
+_COMMANDS = (demo, run, train_option, eval_option, train_manager, record_starts, reproduce, bench, inspect_cmd)
 
 
 from hrl.errors import UserError  # noqa: F401  (commands import it from here)

@@ -38,3 +38,14 @@ register_task(Task("place", None, "held", goal_place, on_info("place_eq21"), eq2
 register_task(sort_task())
 register_task(sort_task(("can", "bread")))
 register_task(sort_task(("cereal", "milk")))
+# The trained options among the other objects (issue 24, "options in clutter"): reach and place with all four
+# objects in the scene, started from a pool of the sort pipeline's own starts (`envs.start_pool`, `hrl record-starts`:
+# `hrl train-option reach --task sort_reach --start-pool FILE`). Without a pool they start at home (reach) or after
+# the scripted reach and grasp (place) with the first object of robosuite's order selected.
+register_task(Task("sort_reach", ALL_OBJECTS, "home", goal_pick, on_info("reach_eq20"), eq20, HORIZON,
+                   options=("reach",),
+                   description="reach the selected object's grasp point among all four objects; terminates on Eq. 20"))
+register_task(Task("sort_place", ALL_OBJECTS, "held", goal_place, on_info("place_eq21"), eq21, HORIZON,
+                   options=("place",), gripper=HOLD_GRIPPER,
+                   description="carry the held object to its release point among the other objects, gripper held "
+                               "closed; terminates on Eq. 21"))

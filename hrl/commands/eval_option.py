@@ -41,6 +41,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--task", default=None, metavar="TASK",
                    help="evaluate on this task's env (default: the option's own, reach or place on PickPlace; "
                         "lift_reach: a reach on robosuite's Lift table)")
+    p.add_argument("--start-pool", default=None, metavar="FILE",
+                   help="start every episode from a state of this pool (`hrl record-starts`), drawn by its seed: "
+                        "e.g. --task sort_reach with the sort pipeline's reaches among the other objects")
     p.add_argument("--json", default=None, metavar="FILE", help="also write the results as JSON")
     p.add_argument("--log-mcap", default=None, metavar="DIR", help="write each episode as DIR/ep_NNNNNN.mcap")
 
@@ -59,7 +62,8 @@ def main(args: argparse.Namespace) -> int:
         num_envs = default_workers()
     res = api.evaluate_option(args.option, ck, args.episodes, args.seed, reach_checkpoint=args.reach_checkpoint,
                               object=args.object, log_mcap=args.log_mcap, num_envs=num_envs,
-                              after_drop=args.after_drop, place_checkpoint=args.place_checkpoint, task=args.task)
+                              after_drop=args.after_drop, place_checkpoint=args.place_checkpoint, task=args.task,
+                              start_pool=args.start_pool)
     for k, v in res.items():
         if k in ("per_object", "provenance"):  # per object below; provenance in --json
             continue

@@ -49,6 +49,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--task", default=None, metavar="TASK",
                    help="train on this task's env (default: the option's own, reach or place on robosuite's "
                         "PickPlace; lift_reach: a reach on robosuite's Lift table)")
+    p.add_argument("--start-pool", default=None, metavar="FILE",
+                   help="start every episode from a state of this pool (`hrl record-starts`), drawn by its seed: "
+                        "e.g. --task sort_reach with the sort pipeline's reaches among the other objects (fine-tune "
+                        "with --init-from)")
     p.add_argument("--collector", choices=("serial", "async"), default=None,
                    help="serial (default): step and update in turn, deterministic, resumes bit for bit; async: a "
                         "collector process steps the env with the newest weights while this one updates, the same "
@@ -87,7 +91,7 @@ def resolve(args: argparse.Namespace):
                      ("success_bonus", args.success_bonus), ("object", args.object),
                      ("num_envs", args.num_envs), ("init_from", args.init_from),
                      ("place_checkpoint", args.place_checkpoint), ("collector", args.collector),
-                     ("task", args.task)):
+                     ("task", args.task), ("start_pool", args.start_pool)):
         if val is not None:
             train_d[key] = val
     if args.without_object:
@@ -95,7 +99,7 @@ def resolve(args: argparse.Namespace):
     sac_d.setdefault("seed", args.seed)
     source = args.config or "flags"
     tc = TrainConfig.from_dict(train_d, source=source)
-    if tc.option == "place" and tc.reach_checkpoint is None and args.recipe == "default":
+    if tc.option == "place" and tc.reach_checkpoint is None and args.recipe == "default" and tc.start_pool is None:
         from hrl.defaults import SHIPPED
 
         if SHIPPED["reach"].is_file():  # Algorithm 1: place starts where the trained reach and the grasp leave

@@ -64,6 +64,10 @@ class TrainConfig:
     so its drops leave other states than the scripted reacher's grasps). None uses the scripted reacher."""
     place_with_object: bool = True
     """place only: train while holding the object (the test condition); False is the paper's variant."""
+    start_pool: Optional[str] = None
+    """A start pool (`envs.start_pool`, `hrl record-starts`): every training episode starts from one of its states,
+    drawn by the episode seed (a pipeline's own starts, e.g. the sort pipeline's reaches among the other objects),
+    instead of home (reach) or the reach and grasp of Algorithm 1 (place). None: those."""
     demo_steps: int = 0
     """Env steps of the scripted controller (`options.ScriptedReach` / `ScriptedPlace`), with action
     noise, put into the replay buffer before learning starts (learning from demonstrations). 0 = none:
@@ -108,6 +112,9 @@ class TrainConfig:
                              "it needs after_drop > 0")
         if self.option != "reach" and (self.after_drop or self.place_checkpoint):
             raise UserError("after_drop and place_checkpoint are reach settings (where a re-reach starts)")
+        if self.start_pool is not None and (self.after_drop or self.reach_checkpoint):
+            raise UserError("start_pool gives every episode's start: it replaces after_drop and reach_checkpoint "
+                            "(the starts they would produce); set those to their defaults")
         if self.collector not in COLLECTORS:
             raise UserError(f"unknown collector {self.collector!r}; choose one of {', '.join(COLLECTORS)}")
         if self.collector == "async" and (self.num_envs != 1 or self.env_process):

@@ -127,12 +127,14 @@ class EvalSession:
 def evaluate_checkpoint(option: str, checkpoint: Optional[str | Path], episodes: int, seed: int,
                         reach_checkpoint: Optional[str] = None, object: Optional[str] = None,
                         log_mcap: Optional[str] = None, num_envs: int = 1, after_drop: float = 0.0,
-                        place_checkpoint: Optional[str] = None, task: Optional[str] = None) -> dict[str, Any]:
+                        place_checkpoint: Optional[str] = None, task: Optional[str] = None,
+                        start_pool: Optional[str] = None) -> dict[str, Any]:
     """Evaluate an option checkpoint (or the scripted controller when `checkpoint` is None) on reset seeds
     EVAL_SEED_OFFSET + seed + 0, 1, ...
 
     reach with `after_drop` > 0: that fraction of the episodes start where a drop during place (by
     `place_checkpoint`, or the scripted place) leaves the arm and the object (`TrainConfig.after_drop`).
+    `start_pool`: every episode starts from a state of that pool (`envs.start_pool`), drawn by its seed.
 
     `num_envs` > 1 runs whole episodes in that many worker processes (`hrl.parallel`), each with its own env and
     policy; every episode depends on its seed alone, so the result is the same as one process's.
@@ -141,7 +143,7 @@ def evaluate_checkpoint(option: str, checkpoint: Optional[str | Path], episodes:
     from hrl.parallel import map_in_workers
 
     cfg = TrainConfig(option=option, seed=seed, reach_checkpoint=reach_checkpoint, object=object,
-                      after_drop=after_drop, place_checkpoint=place_checkpoint, task=task)
+                      after_drop=after_drop, place_checkpoint=place_checkpoint, task=task, start_pool=start_pool)
     meta = {"manager": f"eval-option {option}", "checkpoints": {option: file_digest(checkpoint)}}
     tally = Tally(option)
     n = min(num_envs, episodes)
@@ -168,4 +170,6 @@ def evaluate_checkpoint(option: str, checkpoint: Optional[str | Path], episodes:
     result["checkpoint"] = str(checkpoint) if checkpoint else "scripted"
     if task is not None:
         result["task"] = task
+    if start_pool is not None:
+        result["start_pool"] = str(start_pool)
     return result

@@ -43,6 +43,10 @@ def option_env_kwargs(cfg: TrainConfig) -> dict[str, Any]:
     if cfg.option == "place":
         kw.update(start_state=ReachThenGrasp(cfg.reach_checkpoint, grasp=cfg.place_with_object),
                   require_held=cfg.place_with_object)
+    if cfg.start_pool is not None:  # the pool's states replace the starts above (TrainConfig checks they are unset)
+        from envs.start_pool import PooledStart
+
+        kw["start_state"] = PooledStart(cfg.start_pool)
     return kw
 
 
