@@ -446,21 +446,21 @@ def test_a_flag_overrides_one_setting_of_the_recipe(monkeypatch):
 
 
 def test_best_json_keeps_every_evaluation_across_new_bests(tmp_path):
-    """Evaluations scoring 50%, 70%, 60%, 80% (a stand-in runner): best.json names the last as the best and keeps
-    all four in its history, not only those since the newest best."""
+    """Evaluations scoring 50%, 70%, 60%, 70%, 80% (a stand-in runner): best.json names the last as the best and
+    keeps all five in its history, not only those since the newest best; the tie at 70% went to the newer one."""
     from types import SimpleNamespace
 
     from hrl.train.manager_eval import Validation
 
-    rates = iter([0.5, 0.7, 0.6, 0.8])
+    rates = iter([0.5, 0.7, 0.6, 0.7, 0.8])
     saved = []
     runner = SimpleNamespace(save=lambda path, infos=None: saved.append(infos["eval"]["iteration"]),
                              logger=SimpleNamespace(writer=None))
-    cfg = _tiny(tmp_path, iterations=4, eval_every=1, eval_episodes=2, patience=0)
+    cfg = _tiny(tmp_path, iterations=5, eval_every=1, eval_episodes=2, patience=0)
     v = Validation(cfg, fake_copy, tmp_path)
     v.evaluate = lambda runner: next(rates)  # type: ignore[method-assign]
-    for it in range(4):
+    for it in range(5):
         v(it, runner)
     best = json.loads((tmp_path / "best.json").read_text())
-    assert best["iteration"] == 3 and best["placed"] == 0.8 and saved == [0, 1, 3]
-    assert best["history"] == [[0, 0.5], [1, 0.7], [2, 0.6], [3, 0.8]]
+    assert best["iteration"] == 4 and best["placed"] == 0.8 and saved == [0, 1, 3, 4]
+    assert best["history"] == [[0, 0.5], [1, 0.7], [2, 0.6], [3, 0.7], [4, 0.8]]

@@ -69,7 +69,8 @@ class Validation:
             return
         rate = self.evaluate(runner)
         writer = runner.logger.writer
-        new = self.best is None or rate > self.best["placed"]
+        # a tie goes to the newer checkpoint: on a flat validation curve it has trained longer on the same rate
+        new = self.best is None or rate >= self.best["placed"]
         if new:
             runner.save(str(self.run_dir / "best.pt"), infos={"eval": {"iteration": it, "placed": rate}})
             history = [] if self.best is None else self.best.get("history", [])  # every evaluation, not only since
