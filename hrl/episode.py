@@ -60,7 +60,7 @@ class EpisodeResult:
     def option_sequence(self) -> list[str]:
         """The options run, in order, as `option:reason:steps` (e.g. "reach:success:42"; "reach@can:..."
         where a multi-object manager chose the object; a compound option's parts follow in brackets)."""
-        return [f"{_shown(r)}:{r.reason.value}:{r.steps}"
+        return [f"{r.label}:{r.reason.value}:{r.steps}"
                 + (" [" + " ".join(f"{p.option}:{p.reason.value}:{p.steps}" for p in r.parts) + "]" if r.parts else "")
                 for r in self.options]
 
@@ -71,7 +71,7 @@ class EpisodeResult:
         for r in self.options:
             u = t
             for p in r.parts:
-                out.append((f"{_shown(r)}/{p.option}", u + 1, u + p.steps, p.reason.value))
+                out.append((f"{r.label}/{p.option}", u + 1, u + p.steps, p.reason.value))
                 u += p.steps
             t += r.steps
         return out
@@ -80,13 +80,9 @@ class EpisodeResult:
         """(option, first step, last step, reason) per option run."""
         out, t = [], 0
         for r in self.options:
-            out.append((_shown(r), t + 1 if r.steps else t, t + r.steps, r.reason.value))
+            out.append((r.label, t + 1 if r.steps else t, t + r.steps, r.reason.value))
             t += r.steps
         return out
-
-
-def _shown(r: OptionResult) -> str:
-    return r.option if r.object is None else f"{r.option}@{r.object}"
 
 
 def run_episode(

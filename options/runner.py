@@ -29,8 +29,8 @@ class OptionResult:
 
     @property
     def label(self) -> str:
-        """"reach" or, with an object chosen, "reach:can" (the manager's choice)."""
-        return self.option if self.object is None else f"{self.option}:{self.object}"
+        """"reach" or, with an object chosen, "reach@can" (the manager's choice, `hrl.managers.base.choice`)."""
+        return self.option if self.object is None else f"{self.option}@{self.object}"
 
 
 #: Called after every step: (step index within the option, action, obs, reward, info).

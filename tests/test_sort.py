@@ -112,11 +112,11 @@ def test_choices_are_option_object_pairs_and_masks_follow_the_state(sort_env):
     obs, info = env.reset(seed=4)
     options = build_options() + by_name(["home"])
     keys = choices(env, options)
-    assert keys == ["reach:milk", "reach:bread", "reach:cereal", "reach:can", "grasp", "place:milk",
-                    "place:bread", "place:cereal", "place:can", "release", "home"]
+    assert keys == ["reach@milk", "reach@bread", "reach@cereal", "reach@can", "grasp", "place@milk",
+                    "place@bread", "place@cereal", "place@can", "release", "home"]
     can = available(env, {o.name: o for o in options}, keys, obs, info)
-    assert all(can[f"reach:{o}"] for o in env.objects)  # nothing held, nothing placed
-    assert not any(can[f"place:{o}"] for o in env.objects) and not can["release"]
+    assert all(can[f"reach@{o}"] for o in env.objects)  # nothing held, nothing placed
+    assert not any(can[f"place@{o}"] for o in env.objects) and not can["release"]
     assert env.object_name == "milk"  # the selection is left as it was
 
 
@@ -247,7 +247,7 @@ def test_ppo_over_option_object_pairs_learns_an_order_no_fixed_order_can(fake_pi
                              hidden_dims=(32,), learning_rate=3e-3, progress=False)
     res = train_manager(cfg, make_copy=lambda i: (FakeSortEnv(), [FakePick(), FakeWait()]))
     m = LearnedManager(res.checkpoint)
-    assert m.option_names == ["fake_pick:a", "fake_pick:b", "fake_wait"]
+    assert m.option_names == ["fake_pick@a", "fake_pick@b", "fake_wait"]
     assert _success(m) >= 0.95
 
 
@@ -293,28 +293,28 @@ def test_fixed_order_manager_moves_on_after_a_failure_and_comes_back_once():
 
     m = FixedOrderManager(("a", "b"), ("home", "reach", "grasp", "place", "release"), passes=2)
     ok, fail = Reason.SUCCESS, Reason.FAILED
-    every = {c: True for c in ("reach:a", "reach:b", "grasp", "place:a", "place:b", "release", "home")}
+    every = {c: True for c in ("reach@a", "reach@b", "grasp", "place@a", "place@b", "release", "home")}
     at_home = dict(every, home=False)
     h: list = []
     info = {"objects_placed": {"a": False, "b": False}}
-    assert m.choose(None, info, at_home, h) == "reach:a"  # home skipped: it cannot start at home
-    h.append(res("reach:a", ok))
+    assert m.choose(None, info, at_home, h) == "reach@a"  # home skipped: it cannot start at home
+    h.append(res("reach@a", ok))
     assert m.choose(None, info, every, h) == "grasp"
     h.append(res("grasp", ok))
-    assert m.choose(None, info, every, h) == "place:a"
-    h.append(res("place:a", Reason.TIMEOUT))  # still holding a: release first, then on to b
+    assert m.choose(None, info, every, h) == "place@a"
+    h.append(res("place@a", Reason.TIMEOUT))  # still holding a: release first, then on to b
     assert m.choose(None, dict(info, any_held=True), every, h) == "release"
     h.append(res("release", fail))
     assert m.choose(None, info, every, h) == "home"  # b's turn starts with home
     h.append(res("home", Reason.TIMEOUT))  # home is optional: b's sequence goes on
-    assert m.choose(None, info, every, h) == "reach:b"
-    for label in ("reach:b", "grasp", "place:b", "release"):
+    assert m.choose(None, info, every, h) == "reach@b"
+    for label in ("reach@b", "grasp", "place@b", "release"):
         h.append(res(label, ok))
         nxt = m.choose(None, {"objects_placed": {"a": False, "b": label == "release"}}, every, h)
     assert nxt == "home"  # second pass: back to a, the one not in its bin
     h.append(res("home", ok))
-    assert m.choose(None, {"objects_placed": {"a": False, "b": True}}, every, h) == "reach:a"
-    h.append(res("reach:a", fail))
+    assert m.choose(None, {"objects_placed": {"a": False, "b": True}}, every, h) == "reach@a"
+    h.append(res("reach@a", fail))
     assert m.choose(None, {"objects_placed": {"a": False, "b": True}}, every, h) is None  # two passes done
 
 
@@ -325,7 +325,8 @@ def test_the_shipped_sort_manager_chooses_among_pick_place_pairs():
     path = shipped_manager("sort")
     assert path is not None and path.name == "sort_manager.pt"
     m = LearnedManager(path)
-    assert m.option_names == ["pick_place:milk", "pick_place:bread", "pick_place:cereal", "pick_place:can"]
+    # the shipped manager stores the older "pick_place:milk" form: read as today's
+    assert m.option_names == ["pick_place@milk", "pick_place@bread", "pick_place@cereal", "pick_place@can"]
     assert m.meta["observation"] == "multi" and m.meta["task"] == "sort"
 
 

@@ -25,7 +25,7 @@ HELP = "train the learned manager over the options with PPO (rsl-rl); checkpoint
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--task", default="pick_place",
                    help="the task (envs.tasks): pick_place (default), or sort (all four objects), sort_can_bread, "
-                        "sort_cereal_milk: the manager then chooses (option, object) pairs, e.g. reach:can")
+                        "sort_cereal_milk: the manager then chooses (option, object) pairs, e.g. reach@can")
     p.add_argument("--iterations", type=int, default=None,
                    help="PPO iterations at most (with --resume: this many more; default: the task's recipe, 40 for "
                         "pick_place, 60 for sort)")

@@ -11,19 +11,29 @@ from options.runner import OptionResult
 
 
 #: What a manager chooses: a registered option's name ("grasp"), or for an object-parameterized option
-#: among several objects, "option:object" ("reach:can"). Never a position.
+#: among several objects, "option@object" ("reach@can"), as the logs, datasets and failure lists write it.
+#: Never a position.
 Choice = str
+#: Between an option and its object in a choice. Manager checkpoints trained before it was "@" store ":"
+#: ("reach:can"); `split_choice` and `normalize_choice` read both.
+CHOICE_SEP: str = "@"
 
 
 def choice(option: str, obj: Optional[str] = None) -> Choice:
     """The choice of `option`, on object `obj` (None: the selected object, or the only one)."""
-    return option if obj is None else f"{option}:{obj}"
+    return option if obj is None else f"{option}{CHOICE_SEP}{obj}"
 
 
 def split_choice(c: Choice) -> tuple[str, Optional[str]]:
-    """"reach:can" -> ("reach", "can"); "grasp" -> ("grasp", None)."""
-    opt, _, obj = str(c).partition(":")
+    """"reach@can" (or the older "reach:can") -> ("reach", "can"); "grasp" -> ("grasp", None)."""
+    text = str(c)
+    opt, _, obj = text.partition(CHOICE_SEP if CHOICE_SEP in text else ":")
     return opt, (obj or None)
+
+
+def normalize_choice(c: Choice) -> Choice:
+    """A choice in today's form ("reach:can" from an older checkpoint -> "reach@can")."""
+    return choice(*split_choice(c))
 
 
 class Manager(abc.ABC):
@@ -36,8 +46,8 @@ class Manager(abc.ABC):
       selected object, in a multi-object task);
     - info: the env's last info (object_held, object_placed, ...; objects_placed in multi-object tasks);
     - can_start: choice -> bool, in the runner's order: each option's initiation set at this state. The
-      choices are the option names ("reach", "grasp", ...), and in a multi-object task "option:object" for
-      the object-parameterized options ("reach:can", "place:milk", ...);
+      choices are the option names ("reach", "grasp", ...), and in a multi-object task "option@object" for
+      the object-parameterized options ("reach@can", "place@milk", ...);
     - history: the results of the options run so far in this episode.
 
     It returns one of those choices, or None to end the episode. If it picks one whose initiation set does

@@ -1,5 +1,5 @@
 """What a manager may choose in an env's task, and whether each choice can start: the option names, and in a
-multi-object task "option:object" for the object-parameterized options (`hrl.managers.base.Choice`). Used by the
+multi-object task "option@object" for the object-parameterized options (`hrl.managers.base.Choice`). Used by the
 episode runner and by the managers' training env alike."""
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ def select_choice(env: Any, c: Choice, obs: np.ndarray, info: Mapping[str, Any]
 
 def choices(env: Any, options: Sequence[Option]) -> list[Choice]:
     """What a manager may choose in `env`'s task: the option names, and in a multi-object task
-    "option:object" for every object-parameterized option and object."""
+    "option@object" for every object-parameterized option and object."""
     from options.registry import is_object_parameterized
 
     base = env.unwrapped
@@ -47,7 +47,7 @@ def choices(env: Any, options: Sequence[Option]) -> list[Choice]:
 
 def available(env: Any, by_name: Mapping[str, Option], keys: Sequence[Choice], obs: np.ndarray,
               info: Mapping[str, Any]) -> dict[Choice, bool]:
-    """choice -> whether its option's initiation set holds now (for "option:object", with that object selected).
+    """choice -> whether its option's initiation set holds now (for "option@object", with that object selected).
     The env's selected object is left as it was."""
     out: dict[Choice, bool] = {}
     base = env.unwrapped

@@ -115,13 +115,16 @@ class LearnedManager(Manager):
 
     def _setup(self, actor: MaskedMLPModel, meta: Mapping[str, Any], option_names: Optional[Sequence[str]],
                device: str) -> None:
-        if option_names is not None and list(option_names) != list(meta["option_names"]):
+        from hrl.managers.base import normalize_choice
+
+        trained = [normalize_choice(n) for n in meta["option_names"]]  # older checkpoints: "reach:can"
+        if option_names is not None and [normalize_choice(n) for n in option_names] != trained:
             raise CheckpointError(
-                f"the manager was trained over options {meta['option_names']}, but was given {list(option_names)}"
+                f"the manager was trained over options {trained}, but was given {list(option_names)}"
             )
         self.actor = actor.to(device).eval()
-        self.meta = dict(meta)
-        self.option_names: list[str] = list(meta["option_names"])
+        self.meta = dict(meta, option_names=trained)
+        self.option_names: list[str] = trained
         self.num_options: int = int(meta["num_options"])
         self.mask_invalid: bool = bool(meta["mask_invalid"])
         self.max_decisions: int = int(meta["max_decisions"])

@@ -118,7 +118,7 @@ class ManagerEnv:
     """One inner env and its options, stepped one decision (one whole option) at a time.
 
     The manager's actions are the env's choices (`hrl.managers.choices.choices`): the option names, and in a
-    multi-object task "option:object" for the object-parameterized options. In a multi-object task the
+    multi-object task "option@object" for the object-parameterized options. In a multi-object task the
     observation is `hrl.managers.multi_obs.multi_object_observation`, the success reward is paid per
     object placed (success_reward / M, taken back if it leaves its bin) plus success_reward when all are.
     """

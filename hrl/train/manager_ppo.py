@@ -287,7 +287,10 @@ class ManagerRunner(OnPolicyRunner):
 
 
 def _check_resumable(ckpt: Path, meta: Mapping[str, Any]) -> None:
-    old = load_manager_file(ckpt)["infos"]["manager"]
+    from hrl.managers.base import normalize_choice
+
+    old = dict(load_manager_file(ckpt)["infos"]["manager"])
+    old["option_names"] = [normalize_choice(n) for n in old["option_names"]]  # older runs: "reach:can"
     for key in ("option_names", "obs_dim", "mask_invalid", "actor"):
         if old[key] != meta[key]:
             raise UserError(
