@@ -235,7 +235,7 @@ def run(task: str = "pick_place", manager: str = "fixed", episodes: int = 20, se
     from envs.tasks import get_task
     from hrl.defaults import shown, task_options
     from hrl.metrics import summarize
-    from hrl.parallel import map_in_workers
+    from hrl.parallel import map_jobs
     from hrl.perturb import parse_perturbs
     from hrl.progress import progress
 
@@ -287,17 +287,7 @@ def run(task: str = "pick_place", manager: str = "fixed", episodes: int = 20, se
             bar.update(1)
 
         try:
-            if n > 1:
-                results = map_in_workers(functools.partial(EpisodeSession, rs), episodes, n, on_result=tick)
-            else:
-                session = EpisodeSession(rs)
-                try:
-                    results = []
-                    for i in range(episodes):
-                        results.append(session(i))
-                        tick(i, results[-1])
-                finally:
-                    session.close()
+            results = map_jobs(functools.partial(EpisodeSession, rs), episodes, n, on_result=tick)
         finally:
             if writer is not None:
                 writer.close()  # every finished episode stays, even after an error or Ctrl-C

@@ -125,6 +125,26 @@ def map_in_workers(make: Callable[[], Job], n_items: int, workers: int,
     return out
 
 
+def map_jobs(make: Callable[[], Job], n_items: int, workers: int,
+             on_result: Optional[Callable[[int, Any], None]] = None) -> list[Any]:
+    """[job(0), ..., job(n_items - 1)]: in `workers` processes (`map_in_workers`) when more than one, else with one
+    `job = make()` in this process, closed at the end (its `close()`, where it has one)."""
+    if min(workers, n_items) > 1:
+        return map_in_workers(make, n_items, min(workers, n_items), on_result=on_result)
+    job = make()
+    try:
+        out = []
+        for i in range(n_items):
+            out.append(job(i))
+            if on_result is not None:
+                on_result(i, out[-1])
+        return out
+    finally:
+        close = getattr(job, "close", None)
+        if close is not None:
+            close()
+
+
 def default_workers() -> int:
     """As many workers as this process may use cores (`os.sched_getaffinity`, else `os.cpu_count`)."""
     try:

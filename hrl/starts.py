@@ -55,7 +55,7 @@ def record_starts(task: str, option: str, episodes: int, seed: int, *, reach_che
     from envs.start_pool import StartPool
     from envs.tasks import get_task
     from hrl.api import RunSpec, check_run, resolve_options
-    from hrl.parallel import map_in_workers
+    from hrl.parallel import map_jobs
     from hrl.progress import progress
     from hrl.provenance import provenance
 
@@ -80,17 +80,7 @@ def record_starts(task: str, option: str, episodes: int, seed: int, *, reach_che
             bar.set_postfix(starts=count[0])
             bar.update(1)
 
-        if n > 1:
-            results = map_in_workers(functools.partial(StartSession, rs, option), episodes, n, on_result=tick)
-        else:
-            session = StartSession(rs, option)
-            try:
-                results = []
-                for i in range(episodes):
-                    results.append(session(i))
-                    tick(i, results[-1])
-            finally:
-                session.close()
+        results = map_jobs(functools.partial(StartSession, rs, option), episodes, n, on_result=tick)
     rows = [(seed + i, r) for i, (_, rs_) in enumerate(results) for r in rs_]
     if not rows:
         raise UserError(f"{option} never started in {episodes} episodes of {spec.name}; record more episodes")

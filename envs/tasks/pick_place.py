@@ -3,6 +3,8 @@ trained options' tasks `reach` and `place`, and the sorts (every object of the t
 
 from __future__ import annotations
 
+from typing import Optional
+
 from envs.tasks import (ALL_OBJECTS, HOLD_GRIPPER, PICK_PLACE_HORIZON, SORT_STEPS_PER_OBJECT, HORIZON, Task, all_placed,
                         eq20, eq21, goal_pick, goal_pick_then_place, goal_place, on_info, register_task,
                         selected_placed)
@@ -28,13 +30,21 @@ register_task(Task("pick_place", None, "home", goal_pick_then_place, on_info("ob
                    PICK_PLACE_HORIZON,
                    description="reach, grasp, place and release one object; terminates when it is placed (in its "
                                "quarter, out of the hand, at rest)"))
-register_task(Task("reach", None, "home", goal_pick, on_info("reach_eq20"), eq20, HORIZON,
-                   options=("reach",),
-                   description="reach the object's grasp point from home; terminates on Eq. 20"))
-register_task(Task("place", None, "held", goal_place, on_info("place_eq21"), eq21, HORIZON,
-                   options=("place",), gripper=HOLD_GRIPPER,
-                   description="carry the held object to its release point, gripper held closed; terminates on "
-                               "Eq. 21"))
+def reach_task(name: str, objects: Optional[tuple[str, ...]], description: str) -> Task:
+    """A trained reach's task: goal P_pick, terminates on Eq. 20, 300 steps from home."""
+    return Task(name, objects, "home", goal_pick, on_info("reach_eq20"), eq20, HORIZON, options=("reach",),
+                description=description)
+
+
+def place_task(name: str, objects: Optional[tuple[str, ...]], description: str) -> Task:
+    """A trained place's task: the object held, goal P_place with the gripper held closed, terminates on Eq. 21."""
+    return Task(name, objects, "held", goal_place, on_info("place_eq21"), eq21, HORIZON, options=("place",),
+                gripper=HOLD_GRIPPER, description=description)
+
+
+register_task(reach_task("reach", None, "reach the object's grasp point from home; terminates on Eq. 20"))
+register_task(place_task("place", None, "carry the held object to its release point, gripper held closed; terminates "
+                                        "on Eq. 21"))
 register_task(sort_task())
 register_task(sort_task(("can", "bread")))
 register_task(sort_task(("cereal", "milk")))
@@ -42,10 +52,7 @@ register_task(sort_task(("cereal", "milk")))
 # objects in the scene, started from a pool of the sort pipeline's own starts (`envs.start_pool`, `hrl record-starts`:
 # `hrl train-option reach --task sort_reach --start-pool FILE`). Without a pool they start at home (reach) or after
 # the scripted reach and grasp (place) with the first object of robosuite's order selected.
-register_task(Task("sort_reach", ALL_OBJECTS, "home", goal_pick, on_info("reach_eq20"), eq20, HORIZON,
-                   options=("reach",),
-                   description="reach the selected object's grasp point among all four objects; terminates on Eq. 20"))
-register_task(Task("sort_place", ALL_OBJECTS, "held", goal_place, on_info("place_eq21"), eq21, HORIZON,
-                   options=("place",), gripper=HOLD_GRIPPER,
-                   description="carry the held object to its release point among the other objects, gripper held "
-                               "closed; terminates on Eq. 21"))
+register_task(reach_task("sort_reach", ALL_OBJECTS, "reach the selected object's grasp point among all four objects; "
+                                                    "terminates on Eq. 20"))
+register_task(place_task("sort_place", ALL_OBJECTS, "carry the held object to its release point among the other "
+                                                    "objects, gripper held closed; terminates on Eq. 21"))

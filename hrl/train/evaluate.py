@@ -140,7 +140,7 @@ def evaluate_checkpoint(option: str, checkpoint: Optional[str | Path], episodes:
     policy; every episode depends on its seed alone, so the result is the same as one process's.
     """
     from hrl.mcaplog import file_digest
-    from hrl.parallel import map_in_workers
+    from hrl.parallel import map_jobs
 
     cfg = TrainConfig(option=option, seed=seed, reach_checkpoint=reach_checkpoint, object=object,
                       after_drop=after_drop, place_checkpoint=place_checkpoint, task=task, start_pool=start_pool)
@@ -156,14 +156,7 @@ def evaluate_checkpoint(option: str, checkpoint: Optional[str | Path], episodes:
 
         if n > 1:
             _policy(option, checkpoint)  # a bad file fails here, before the workers start
-            map_in_workers(functools.partial(EvalSession, cfg, checkpoint, log_mcap, meta), episodes, n, on_result=add)
-        else:
-            session = EvalSession(cfg, checkpoint, log_mcap, meta)
-            try:
-                for i in range(episodes):
-                    add(i, session(i))
-            finally:
-                session.close()
+        map_jobs(functools.partial(EvalSession, cfg, checkpoint, log_mcap, meta), episodes, n, on_result=add)
     result = tally.result(seed, time.perf_counter() - t0)
     if n > 1:
         result["num_envs"] = n
