@@ -39,15 +39,17 @@ class Budget:
     """Table 2: pick-and-place episodes per trial with the fixed manager."""
     episodes_learned: int = 1000
     """Learned-manager rows (nominal and drop:0.3): episodes per trial, each."""
-    manager_iterations: int = 40
-    """Each trial's manager: PPO iterations at most (under drop:0.3, over the trial's own options)."""
-    manager_envs: int = 4
-    manager_steps_per_env: int = 16
-    manager_eval_every: int = 5
+    manager_iterations: Optional[int] = None
+    """Each trial's manager (PPO under drop:0.3, over the trial's own options): iterations at most. This and the other
+    manager_* settings: None takes pick_place's manager recipe (`hrl/recipes/manager.json`, what `hrl train-manager`
+    trains with no flags)."""
+    manager_envs: Optional[int] = None
+    manager_steps_per_env: Optional[int] = None
+    manager_eval_every: Optional[int] = None
     """Greedy validation evaluation every this many iterations; the best is the trial's manager (0: the last)."""
-    manager_eval_episodes: int = 50
-    """Validation episodes per evaluation (under drop:0.3, validation seeds `hrl.seeds.VALIDATION`)."""
-    manager_patience: int = 6
+    manager_eval_episodes: Optional[int] = None
+    """Validation episodes per evaluation (validation seeds `hrl.seeds.VALIDATION`)."""
+    manager_patience: Optional[int] = None
     """Stop after this many evaluations without a new best (0: run every iteration)."""
     overrides: dict[str, dict[str, dict[str, Any]]] = field(default_factory=dict)
     """Per training stage ("reach", "place", "recovery"): {"train": {...}, "sac": {...}} over its recipe."""
@@ -136,18 +138,23 @@ def train_manager_stage(t: Trial, s: Shared, b: Budget) -> int:
     from hrl.managers.learned import latest_checkpoint
     from hrl.reproduce.keep import copy_atomic
 
+    from hrl import recipes
+
+    recipe = recipes.manager_recipe("pick_place", multi_object=False).train
+    iterations = b.manager_iterations if b.manager_iterations is not None else int(recipe["iterations"])
+    patience = b.manager_patience if b.manager_patience is not None else int(recipe.get("patience", 0))
     done = latest_checkpoint(t.manager_run) if t.manager_run.is_dir() else None
     it = 0 if done is None else int(done.stem.split("_")[1]) + 1
     best_json = t.manager_run / "best.json"
-    stopped = (b.manager_patience > 0 and best_json.is_file()
-               and int(json.loads(best_json.read_text()).get("since", 0)) >= b.manager_patience)
-    if it < b.manager_iterations and not stopped:  # not yet at its last iteration, nor stopped early
+    stopped = (patience > 0 and best_json.is_file()
+               and int(json.loads(best_json.read_text()).get("since", 0)) >= patience)
+    if it < iterations and not stopped:  # not yet at its last iteration, nor stopped early
         api.train_manager("pick_place", run_dir=t.manager_run, num_envs=b.manager_envs,
                           steps_per_env=b.manager_steps_per_env, seed=t.k, perturb=("drop:0.3",),
                           reach_checkpoint=t.reach_policy, reach_recovery_checkpoint=s.recovery_policy,
                           place_checkpoint=t.place_policy, resume=done is not None,
-                          iterations=b.manager_iterations - it, eval_every=b.manager_eval_every,
-                          eval_episodes=b.manager_eval_episodes, patience=b.manager_patience)
+                          iterations=iterations - it, eval_every=b.manager_eval_every,
+                          eval_episodes=b.manager_eval_episodes, patience=patience)
     best = t.manager_run / "best.pt"
     copy_atomic(best if best.is_file() else latest_checkpoint(t.manager_run), t.manager)
     return 0
