@@ -335,6 +335,11 @@ def render(res: dict[str, Any], fig_dir: Optional[Path] = None, fig_rel: str = "
             L.append(f"| {k} | {chosen} | {'nominal' if row == 'learned_nominal' else 'drop:0.3'} | "
                      f"{t['episodes'] if t else '—'} | "
                      f"{_pct(_rate(t, 'place_eq21'))} | {_pct(_strict(t))} | {_rs_cell(t)} | {_pct(_rate(t, 'dropped'))} |")
+    for row in ("learned_nominal", "learned_drop03"):
+        ts = [trials[k][row] for k in ks]
+        L.append(f"| mean ± sd | | {'nominal' if row == 'learned_nominal' else 'drop:0.3'} | | "
+                 f"{_mean_std([_rate(t, 'place_eq21') for t in ts])} | {_mean_std([_strict(t) for t in ts])} | "
+                 f"{_mean_std([_rs(t) for t in ts])} | {_mean_std([_rate(t, 'dropped') for t in ts])} |")
     L.append("")
     # targets
     fixed_eq21 = [_rate(trials[k]["table2_fixed"], "place_eq21") for k in ks]
