@@ -28,11 +28,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "sort_cereal_milk: the manager then chooses (option, object) pairs, e.g. reach@can")
     p.add_argument("--iterations", type=int, default=None,
                    help="PPO iterations at most (with --resume: this many more; default: the task's recipe, 40 for "
-                        "pick_place, 60 for sort)")
+                        "pick_place, 90 for sort)")
     p.add_argument("--num-envs", type=int, default=None, help="envs stepped in turn (default: the task's recipe, 4)")
     p.add_argument("--steps-per-env", type=int, default=None,
                    help="decisions per env per iteration (one decision runs one whole option; default: the task's "
-                        "recipe, 16 for pick_place, 8 for sort)")
+                        "recipe, 16 for pick_place, 4 for sort)")
     p.add_argument("--seed", type=int, default=0, help="seed of the envs and the network (default 0)")
     p.add_argument("--run-dir", default="logs/train-manager", metavar="DIR",
                    help="where checkpoints, TensorBoard logs and config.json go (default logs/train-manager)")
@@ -65,7 +65,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="greedy validation evaluation every N iterations, kept as best.pt when it is the best so far "
                         "(Eval/placed in TensorBoard; 0: none; default: the task's recipe, 5 for pick_place, 10 for sort)")
     p.add_argument("--eval-episodes", type=int, default=None,
-                   help="episodes per evaluation (validation seeds; default: the task's recipe, 50)")
+                   help="episodes per evaluation (validation seeds; default: the task's recipe, 50 for pick_place, 30 for sort)")
     p.add_argument("--patience", type=int, default=None,
                    help="stop after this many evaluations without a new best (0: never; default: the task's recipe, "
                         "6 for pick_place, 3 for sort)")
