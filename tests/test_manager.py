@@ -430,7 +430,7 @@ def test_train_manager_with_no_flags_trains_the_tasks_recipe(monkeypatch):
         assert (cfg.iterations, cfg.num_envs, cfg.num_steps_per_env) == (
             sort["train"]["iterations"], sort["train"]["num_envs"], sort["train"]["steps_per_env"])
         assert cfg.entropy_floor == sort["train"]["entropy_floor"] and cfg.recipe == "sort"
-        assert cfg.num_mini_batches == sort["ppo"]["num_mini_batches"] and cfg.learning_rate == sort["ppo"]["learning_rate"]
+        assert cfg.num_mini_batches == sort["ppo"]["num_mini_batches"] and cfg.eval_episodes == sort["train"]["eval_episodes"]
     cfg = _captured_config(monkeypatch, "pick_place")
     assert cfg.perturb == ("drop:0.3",) and cfg.recipe == "pick_place" and cfg.eval_episodes == 50
     assert cfg.num_mini_batches == 4  # rsl-rl's default where the recipe says nothing
