@@ -393,6 +393,33 @@ def record_starts(task: str, option: str, episodes: int, seed: int, **kw: Any) -
     return record(task, option, episodes, seed, **kw)
 
 
+#: `train_manager`'s settings that a manager recipe's "train" may hold, and the `TrainManagerConfig` field of each.
+MANAGER_SETTINGS: dict[str, str] = {"iterations": "iterations", "num_envs": "num_envs",
+                                    "steps_per_env": "num_steps_per_env", "perturb": "perturb",
+                                    "eval_every": "eval_every", "eval_episodes": "eval_episodes",
+                                    "patience": "patience", "entropy_floor": "entropy_floor"}
+
+
+def manager_settings(task: Any, **given: Any) -> tuple[Any, dict[str, Any]]:
+    """(the task's manager recipe, every `MANAGER_SETTINGS` key resolved): a given value, else the recipe's, else
+    `TrainManagerConfig`'s default. `task` is a Task or its name. What `train_manager` trains with, and what
+    `hrl reproduce`'s manager stage counts its iterations and early stop by."""
+    from dataclasses import fields
+
+    from envs.tasks import get_task
+    from hrl import recipes
+    from hrl.train.manager_ppo import TrainManagerConfig
+
+    spec = get_task(task) if isinstance(task, str) else task
+    recipe = recipes.manager_recipe(spec.name, spec.multi_object)
+    unknown = sorted(set(recipe.train) - set(MANAGER_SETTINGS)) + sorted(set(given) - set(MANAGER_SETTINGS))
+    if unknown:
+        raise UserError(f"manager recipe {recipe.name}: unknown train keys {unknown}; known: {sorted(MANAGER_SETTINGS)}")
+    default = {f.name: f.default for f in fields(TrainManagerConfig)}
+    return recipe, {n: next(v for v in (given.get(n), recipe.train.get(n), default[field]) if v is not None)
+                    for n, field in MANAGER_SETTINGS.items()}
+
+
 def train_manager(task: str = "pick_place", *, run_dir: Optional[str] = None, iterations: Optional[int] = None,
                   num_envs: Optional[int] = None, steps_per_env: Optional[int] = None, seed: int = 0,
                   resume: bool = False, object: Optional[str] = None, perturb: Optional[Sequence[str]] = None,
@@ -410,24 +437,15 @@ def train_manager(task: str = "pick_place", *, run_dir: Optional[str] = None, it
     from dataclasses import fields
 
     from envs.tasks import get_task
-    from hrl import recipes
     from hrl.managers.base import training_decision_limit
     from hrl.managers.option_env import ManagerEnvConfig
     from hrl.perturb import parse_perturbs
     from hrl.train.manager_ppo import TrainManagerConfig, train_manager as ppo_train
 
     spec = get_task(task)
-    recipe = recipes.manager_recipe(spec.name, spec.multi_object)
-    given = {"iterations": iterations, "num_envs": num_envs, "steps_per_env": steps_per_env, "perturb": perturb,
-             "eval_every": eval_every, "eval_episodes": eval_episodes, "patience": patience,
-             "entropy_floor": entropy_floor}
-    unknown = set(recipe.train) - set(given)
-    if unknown:
-        raise UserError(f"manager recipe {recipe.name}: unknown train keys {sorted(unknown)}; known: {sorted(given)}")
-    k = {n: (v if v is not None else recipe.train.get(n)) for n, v in given.items()}
-    k = {**{"iterations": 40, "num_envs": 4, "steps_per_env": 16, "perturb": (), "eval_every": 5,
-            "eval_episodes": 20, "patience": 6, "entropy_floor": 0.0},
-         **{n: v for n, v in k.items() if v is not None}}
+    recipe, k = manager_settings(spec, iterations=iterations, num_envs=num_envs, steps_per_env=steps_per_env,
+                                 perturb=perturb, eval_every=eval_every, eval_episodes=eval_episodes,
+                                 patience=patience, entropy_floor=entropy_floor)
     perturb = () if tuple(k["perturb"]) == ("none",) else tuple(k["perturb"])
     if k["iterations"] < 1 or k["num_envs"] < 1 or k["steps_per_env"] < 1:
         raise UserError("--iterations, --num-envs and --steps-per-env must each be at least 1")

@@ -137,17 +137,14 @@ def train_manager_stage(t: Trial, s: Shared, b: Budget) -> int:
     from hrl import api
     from hrl.managers.learned import latest_checkpoint
     from hrl.reproduce.keep import copy_atomic
+    from hrl.train.manager_eval import stopped_early
 
-    from hrl import recipes
-
-    recipe = recipes.manager_recipe("pick_place", multi_object=False).train
-    iterations = b.manager_iterations if b.manager_iterations is not None else int(recipe["iterations"])
-    patience = b.manager_patience if b.manager_patience is not None else int(recipe.get("patience", 0))
+    _, k = api.manager_settings("pick_place", iterations=b.manager_iterations, patience=b.manager_patience)
+    iterations, patience = int(k["iterations"]), int(k["patience"])
     done = latest_checkpoint(t.manager_run) if t.manager_run.is_dir() else None
     it = 0 if done is None else int(done.stem.split("_")[1]) + 1
     best_json = t.manager_run / "best.json"
-    stopped = (patience > 0 and best_json.is_file()
-               and int(json.loads(best_json.read_text()).get("since", 0)) >= patience)
+    stopped = best_json.is_file() and stopped_early(json.loads(best_json.read_text()), patience)
     if it < iterations and not stopped:  # not yet at its last iteration, nor stopped early
         api.train_manager("pick_place", run_dir=t.manager_run, num_envs=b.manager_envs,
                           steps_per_env=b.manager_steps_per_env, seed=t.k, perturb=("drop:0.3",),

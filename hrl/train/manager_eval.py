@@ -83,10 +83,15 @@ class Validation:
         if writer is not None:
             writer.add_scalar("Eval/placed", rate, it)
             writer.add_scalar("Eval/best", self.best["placed"], it)
-        if self.cfg.patience and self.best["since"] >= self.cfg.patience:
+        if stopped_early(self.best, self.cfg.patience):
             self.stopped = True
             raise EarlyStop(f"no new best in {self.cfg.patience} evaluations (best {self.best['placed']:.1%} at "
                             f"iteration {self.best['iteration']})")
+
+
+def stopped_early(best: dict[str, Any], patience: int) -> bool:
+    """Whether a run whose best.json is `best` has had `patience` evaluations in a row without a new best (0: never)."""
+    return bool(patience) and int(best.get("since", 0)) >= patience
 
 
 def entropy_floor(runner: Any, cfg: Any, it: int) -> None:
