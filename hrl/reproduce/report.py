@@ -239,6 +239,9 @@ def _object_gap(trials: dict[str, Any], ks: list[str]) -> Optional[float]:
     return max(0.0, max(mean[b] for b in ("bread", "can")) - min(mean[t] for t in ("cereal", "milk")))
 
 
+#: The learned-manager rows of a trial and their label in the tables.
+LEARNED_ROWS: dict[str, str] = {"learned_nominal": "nominal", "learned_drop03": "drop:0.3"}
+
 #: A trial's own stages (the shared recovery reach runs once for all trials and is not counted).
 _TRIAL_STAGE_NAMES = ("reach", "table1_reach", "place", "table2_fixed", "manager", "learned_nominal", "learned_drop03")
 
@@ -330,14 +333,14 @@ def render(res: dict[str, Any], fig_dir: Optional[Path] = None, fig_rel: str = "
     for k in ks:
         m = trials[k].get("manager")
         chosen = f"{m['iteration'] + 1}, {_pct(m['placed'])} of {m.get('episodes') or '?'}" if m else "—"
-        for row in ("learned_nominal", "learned_drop03"):
+        for row, label in LEARNED_ROWS.items():
             t = trials[k][row]
-            L.append(f"| {k} | {chosen} | {'nominal' if row == 'learned_nominal' else 'drop:0.3'} | "
+            L.append(f"| {k} | {chosen} | {label} | "
                      f"{t['episodes'] if t else '—'} | "
                      f"{_pct(_rate(t, 'place_eq21'))} | {_pct(_strict(t))} | {_rs_cell(t)} | {_pct(_rate(t, 'dropped'))} |")
-    for row in ("learned_nominal", "learned_drop03"):
+    for row, label in LEARNED_ROWS.items():
         ts = [trials[k][row] for k in ks]
-        L.append(f"| mean ± sd | | {'nominal' if row == 'learned_nominal' else 'drop:0.3'} | | "
+        L.append(f"| mean ± sd | | {label} | | "
                  f"{_mean_std([_rate(t, 'place_eq21') for t in ts])} | {_mean_std([_strict(t) for t in ts])} | "
                  f"{_mean_std([_rs(t) for t in ts])} | {_mean_std([_rate(t, 'dropped') for t in ts])} |")
     L.append("")
