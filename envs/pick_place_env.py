@@ -462,6 +462,7 @@ class PickPlaceEnv(gym.Env):
             "object_placed": placed[self.object_name],
             "object_placed_robosuite": self._placement.robosuite_placed(self.target_bin),
             "fingers_on_object": self.fingers_on(),
+            "object_over_target": self._placement.over_quarter(self.data, self.target_bin),
             "reach_eq20": reach_done(p_ee, p_pick),
             "place_eq21": place_done(p_ee, self.p_place),
             "object_in_hand": bool(np.linalg.norm(p_ee - p_pick) < DROP_DISTANCE),

@@ -104,6 +104,12 @@ class PlacementCheck:
         """robosuite's bin bounds for object `i` (its body origin in its quarter, below the walls' top band)."""
         return not self.rs.not_in_bin(data.xpos[self._body(i)], i)
 
+    def over_quarter(self, data: mujoco.MjData, i: int) -> bool:
+        """Whether object `i`'s body origin lies above its quarter's x-y rectangle (robosuite's bin bounds without
+        their height band): where a release can put it in its bin."""
+        p = data.xpos[self._body(i)]
+        return not self.rs.not_in_bin(np.array([p[0], p[1], self.rs.bin2_pos[2] + 0.05]), i)
+
     def _body(self, i: int) -> int:
         rs = self.rs
         return int(rs.obj_body_id[rs.objects[i].name])

@@ -32,7 +32,8 @@ class OptionEnv(Protocol):
     """The latest Eq. 9 observation (52,), float32, for the selected object."""
     last_info: Mapping[str, Any]
     """The latest step info: object, target_bin, object_held, object_placed (the strict criterion, `envs.placement`),
-    object_placed_robosuite (robosuite's own check), fingers_on_object, reach_eq20, place_eq21, object_in_hand,
+    object_placed_robosuite (robosuite's own check), fingers_on_object, object_over_target (its body origin above its
+    quarter's x-y rectangle), reach_eq20, place_eq21, object_in_hand,
     home_error (rad: the largest arm joint error from home); in multi-object tasks also objects_placed, all_placed,
     any_held, object_upright."""
 

@@ -4,6 +4,7 @@ and the sha256 of each checkpoint used."""
 from __future__ import annotations
 
 import hashlib
+import os
 import subprocess
 import sys
 from importlib import metadata
@@ -47,9 +48,17 @@ def file_sha256(path: str | Path) -> str:
     return h.hexdigest()
 
 
+def command_line() -> list[str]:
+    """sys.argv with the program's file name only (its folder is this machine's, not the run's)."""
+    argv = list(sys.argv)
+    if argv:
+        argv[0] = os.path.basename(argv[0]) or argv[0]
+    return argv
+
+
 def provenance(checkpoints: Mapping[str, Optional[str | Path]]) -> dict:
     """{"argv", "commit", "versions", "checkpoints": {name: sha256, or None for no file (a scripted controller)}}
     for a result JSON."""
-    return {"argv": list(sys.argv), "commit": git_commit(), "versions": versions(),
+    return {"argv": command_line(), "commit": git_commit(), "versions": versions(),
             "checkpoints": {k: None if v is None or not Path(v).is_file() else file_sha256(v)
                             for k, v in checkpoints.items()}}

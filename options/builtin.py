@@ -131,6 +131,8 @@ class GraspOption(Option):
 class ReleaseOption(Option):
     """Scripted release after place: open the gripper, rise 10 cm, and wait for the object to settle.
 
+    Initiation: the object held, or touching a finger; a held object of a single-object task only above its quarter.
+
     Succeeds once the object is placed by the strict criterion (`envs.placement`: in its quarter, no gripper geom
     touching it, the fingers open, at rest); fails on its budget. It never ends with a finger on the object.
     """
@@ -143,9 +145,15 @@ class ReleaseOption(Option):
         self.policy = ScriptedRetreat()
 
     def can_start(self, obs: np.ndarray, info: Mapping[str, Any]) -> bool:
-        # held (both pads on it), or still touching a finger: after place one pad can lose the box that leans
-        # on the other, and the fingers must still open
-        return bool(info.get("object_held", False) or info.get("fingers_on_object", False))
+        # Held (both pads on it), or still touching a finger: after place one pad can lose the box that leans on
+        # the other, and the fingers must still open. A held object only above its quarter (info
+        # "object_over_target"), in a single-object task: opening the hand anywhere else drops it where it cannot
+        # be placed (a learned manager released just after the grasp, in the left bin, and looped on re-grasps).
+        # Among several objects the fixed order drops an object it failed on, to try it again in a later pass.
+        held = bool(info.get("object_held", False))
+        if not (held or info.get("fingers_on_object", False)):
+            return False
+        return not held or info.get("multi_object", False) or bool(info.get("object_over_target", True))
 
     def start(self, env: Any) -> None:
         self.policy.bind(env)

@@ -51,6 +51,9 @@ def test_result_json_records_where_it_came_from(tmp_path):
     out = tmp_path / "r.json"
     assert hrl_main(["run", "--scripted", "--episodes", "1", "--seed", "3", "--json", str(out)]) == 0
     p = json.loads(out.read_text())["provenance"]
+    import sys
+
+    assert p["argv"][1:] == sys.argv[1:] and "/" not in p["argv"][0]  # the program's name, not this machine's folder
     assert p["checkpoints"] == {"reach": None, "place": None, "reach_recovery": None, "manager": None}
     assert p["versions"]["robosuite"] and p["versions"]["mujoco"] and p["versions"]["torch"]
     assert p["commit"] is None or len(p["commit"].split("+")[0]) == 40

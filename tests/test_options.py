@@ -113,15 +113,23 @@ def test_place_task_starts_with_the_object_held():
 
 def test_place_cannot_start_again_once_eq21_holds():
     """After a successful place the object is still held, but place is not startable (its termination set is
-    outside its initiation set): a manager masking what cannot start must release, not place again."""
+    outside its initiation set): a manager masking what cannot start must release, not place again. Before the place,
+    above the left bin, release cannot start."""
     from options import ReleaseOption, ScriptedPlace
 
     env = envs.make("place", seed=0, object="can")
     obs, info = env.reset(seed=0)
     place = PlaceOption(policy=ScriptedPlace())
     assert place.can_start(obs, info)
+    # Held above the left bin (robosuite's bin1_pos and bin_size): opening the hand there drops it out of its bin,
+    # so release cannot start yet.
+    rs = env.robosuite
+    xy = env.data.xpos[rs.obj_body_id[rs.objects[env.target_bin].name]][:2]
+    assert np.all(np.abs(xy - np.asarray(rs.bin1_pos)[:2]) < np.asarray(rs.bin_size)[:2] / 2)
+    assert info["object_held"] and not info["object_over_target"]
+    assert not ReleaseOption().can_start(obs, info)
     res = run_option(env, place, obs, info)
     assert res.reason is Reason.SUCCESS and res.info["place_eq21"] and res.info["object_held"]
     assert not place.can_start(res.obs, res.info)
-    assert ReleaseOption().can_start(res.obs, res.info)
+    assert res.info["object_over_target"] and ReleaseOption().can_start(res.obs, res.info)
     env.close()

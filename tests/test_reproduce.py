@@ -103,6 +103,8 @@ def test_second_call_skips_and_an_interrupted_training_resumes(run, capsys):
     err = capsys.readouterr().err
     assert "6 of 8 stages done, 2 to run" in err and "resumed from ckpt_000000100.pt at step 100" in err
     assert ckpt.load(place / "policy.pt")["step"] == 200 and (out / "table2_fixed.json").is_file()
+    stages = json.loads((out / "stages.json").read_text())  # a resumed training's calls add up, a table's re-run replaces
+    assert stages["place"]["calls"] == 2 and stages["table2_fixed"]["calls"] == 1
     assert all(p.stat().st_mtime_ns == t for p, t in keep.items())  # finished stages untouched
 
 

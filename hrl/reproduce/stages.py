@@ -107,9 +107,17 @@ class Shared:
         return self.recovery_run / "policy.pt"
 
 
+#: Stages that resume from their run folder's checkpoints: their calls add up. The others (the tables, the learned
+#: rows) start from nothing, so a re-run after its artifact was removed replaces the record.
+RESUMABLE_STAGES = ("reach", "place", "recovery", "manager")
+
+
 def _record(stage_file: Path, stage: str, wall_s: float, extra: dict[str, Any]) -> None:
-    """Add this call's wall-clock to the stage's record in OUT/.../stages.json (calls add up over sittings)."""
+    """Add this call's wall-clock to the stage's record in OUT/.../stages.json (a resumable stage's calls add up
+    over sittings; another stage's record is this call's)."""
     d = json.loads(stage_file.read_text()) if stage_file.is_file() else {}
+    if stage not in RESUMABLE_STAGES:
+        d.pop(stage, None)
     rec = d.setdefault(stage, {"wall_s": 0.0, "calls": 0})
     rec["wall_s"] = float(rec["wall_s"]) + float(wall_s)
     rec["calls"] = int(rec["calls"]) + 1
