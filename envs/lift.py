@@ -101,6 +101,10 @@ class LiftCheck(PlacementCheck):
     def robosuite_placed(self, i: int) -> bool:
         return bool(self.rs._check_success())
 
+    def over_quarter(self, data: mujoco.MjData, i: int) -> bool:
+        """No bin to put the cube in: a release may start wherever it is held."""
+        return True
+
     def evaluate(self, data: mujoco.MjData, i: int) -> Lifted:  # type: ignore[override]
         return Lifted(self.placed(data, i), self.touching(data, i), self.robosuite_placed(i))
 

@@ -241,6 +241,16 @@ class PickPlaceEnv(gym.Env):
             obs = self.observe()
             self.last_obs, self.last_info = obs, self._info(obs)
 
+    def carry_height(self, clearance: float) -> float:
+        """Grip-site height (m) at which the selected object, held upright at its grasp point, passes `clearance`
+        above the highest collision point of the episode's other objects as they lie now (`envs.place_goal`);
+        -inf with no other object."""
+        m, i = self.model, self.target_bin
+        hang = place_goal.held_shape(m, self._obj_body, objs.GRASP[objs.OBJECTS[i]].offset).hang
+        tops = [place_goal.body_top(m, self.data, self._object_body(self.object_index(o)))
+                for o in self.objects if o != self.object_name]
+        return max(tops) + hang + clearance if tops else -np.inf
+
     def object_index(self, name: str) -> int:
         """robosuite's index of object `name` (its object_id and target bin)."""
         return self.SCENE_OBJECTS.index(name)

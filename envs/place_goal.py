@@ -81,6 +81,13 @@ def held_shape(model: mujoco.MjModel, body: int, grasp_offset: Sequence[float]) 
     return HeldShape(hang=float(-pts[:, 2].min()), radius=float(np.hypot(pts[:, 0], pts[:, 1]).max()))
 
 
+def body_top(model: mujoco.MjModel, data: mujoco.MjData, body: int) -> float:
+    """z (m) of the highest collision point of `body` as it lies now (world frame)."""
+    rot = data.xmat[body].reshape(3, 3)
+    return max(float((data.xpos[body] + geom_points(model, g) @ rot.T)[:, 2].max())
+               for g in collision_geoms(model, body))
+
+
 def gripper_depth(model: mujoco.MjModel, data: mujoco.MjData, site: int, geoms: Sequence[int]) -> float:
     """How far (m) the gripper's collision geoms `geoms` reach past the grip site `site` along its approach axis
     (the site's local z, which points down with the gripper pointing down). The fingers slide across that axis,

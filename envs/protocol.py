@@ -59,6 +59,10 @@ class OptionEnv(Protocol):
     def p_pick(self) -> np.ndarray:
         """The selected object's grasp point P_pick (3,), m."""
 
+    def carry_height(self, clearance: float) -> float:
+        """Grip-site height (m) at which the selected object, held, passes `clearance` (m) above the episode's
+        other objects as they lie now; -inf with no other object."""
+
     def object_pose(self, name: str) -> np.ndarray:
         """(7,) an object's position (m) and quaternion (x, y, z, w)."""
 

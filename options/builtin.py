@@ -11,7 +11,7 @@ from envs.scripted import grasp_action
 from envs.start_states import CLOSED_WIDTH, GRASP_STEPS
 from envs.tasks import HOLD_GRIPPER
 from options.base import Option, Reason
-from options.policies import Policy, ScriptedRetreat
+from options.policies import CarryOver, Policy, ScriptedRetreat
 from options.predicates import place_done, reach_done
 
 _P_PLACE = OBS_LAYOUT["p_place"]
@@ -67,13 +67,26 @@ class PlaceOption(_PolicyOption):
 
     name = "place"
 
+    _carry: Optional[CarryOver] = None
+
     def can_start(self, obs: np.ndarray, info: Mapping[str, Any]) -> bool:
         return bool(info.get("object_held", False)) and not place_done(obs[P_EE], obs[_P_PLACE])
+
+    def start(self, env: Any) -> None:
+        """Bind the policy; in a task with `carry_clearance` among several objects, behind the scripted carry over
+        the others (`options.policies.CarryOver`)."""
+        super().start(env)
+        task = getattr(env, "task", None)
+        clearance = getattr(task, "carry_clearance", None)
+        self._carry = None
+        if clearance is not None and task.multi_object:
+            self._carry = CarryOver(self.policy, clearance)
+            self._carry.bind(env)
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         """The policy's action with the gripper held closed (`envs.tasks.HOLD_GRIPPER`, as the place task trains
         it): the object leaves the hand only when release opens it."""
-        a = super().act(obs).copy()
+        a = np.array((self._carry or self.policy)(obs), dtype=np.float32)
         a[7] = HOLD_GRIPPER
         return a
 

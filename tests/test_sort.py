@@ -425,3 +425,45 @@ def test_the_compound_options_parts_are_in_the_mcap_timeline(sort_env, tmp_path)
         steps = [json.loads(m.data) for _, c, m in make_reader(f).iter_messages() if c.topic == "/hrl/step"]
     for name, first, last, _ in parts:
         assert {s["part"] for s in steps if first <= s["step"] <= last} == {name.rsplit("/", 1)[1]}
+
+
+
+def _carry_cereal(env, carry: bool) -> tuple[bool, float]:
+    """Validation seed 1002: the milk stands between the cereal and the right bin. The scripted reach and grasp take
+    the cereal, then the shipped place runs with or without the carry over the others. Returns (Eq. 21 met, the
+    milk's tilt at the end in degrees, from MuJoCo's body orientation). (A contact test would miss the blow: the
+    contact list is read once per control step, after 25 physics steps.)"""
+    import dataclasses
+
+    from envs.start_states import scripted_reach_grasp
+    from hrl.defaults import SHIPPED
+    from hrl.train.checkpoint import load_policy
+    from options.builtin import PlaceOption
+    from options.runner import run_option
+
+    task = env.task
+    env.reset(seed=1002)
+    env.select("cereal")
+    assert scripted_reach_grasp(env)
+    place = PlaceOption(policy=load_policy(SHIPPED["place"], "place"))
+    try:
+        env.task = task if carry else dataclasses.replace(task, carry_clearance=None)
+        env.select("cereal")
+        r = run_option(env, place, env.last_obs, env.last_info)
+    finally:
+        env.task = task
+    rs = env.robosuite
+    zz = env.data.xmat[rs.obj_body_id[rs.objects[env.object_index("milk")].name]].reshape(3, 3)[2, 2]
+    return bool(r.info["place_eq21"]), float(np.degrees(np.arccos(np.clip(zz, -1.0, 1.0))))
+
+
+def test_place_carries_the_held_box_over_the_others(sort_env):
+    """sort's place carries the cereal over the milk (`Task.carry_clearance`): Eq. 21 met and the milk still upright;
+    the trained place alone, carrying as it learnt in the one-object scene, knocks the milk over."""
+    from envs.tasks.pick_place import SORT_CARRY_CLEARANCE
+
+    assert sort_env.task.carry_clearance == SORT_CARRY_CLEARANCE
+    eq21, tilt = _carry_cereal(sort_env, carry=True)
+    assert eq21 and tilt < 5.0
+    _, tilt = _carry_cereal(sort_env, carry=False)
+    assert tilt > 45.0

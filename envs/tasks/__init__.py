@@ -113,6 +113,7 @@ class Task:
         scene: the robosuite scene and the env class on it (`SCENES`): "pick_place" (`envs.PickPlaceEnv`) or one
             added with `register_scene` ("lift": `envs.lift.LiftEnv`).
         success_text: what `success` means, for the tables' legend.
+        carry_clearance: among several objects, the carry over the others (m; see the field).
         shipped: the trained option policies `hrl run --task` uses by default, as option -> file in hrl/assets (None
             for an option: its scripted controller); None: the PickPlace family's (`hrl.defaults.SHIPPED`).
     """
@@ -135,6 +136,10 @@ class Task:
     scene: str = "pick_place"
     shipped: Optional[Mapping[str, Optional[str]]] = None
     success_text: str = "in its quarter, out of the hand, at rest: the strict criterion"
+    carry_clearance: Optional[float] = None
+    """m: among several objects, place first carries the held object over the others with its lowest point this far
+    above the highest of them (`PickPlaceEnv.carry_height`), then its policy takes over above P_place; None: the
+    policy carries as it was trained (alone in the scene)."""
 
     def __post_init__(self) -> None:
         if self.start not in STARTS:

@@ -15,6 +15,11 @@ from envs.tasks import (ALL_OBJECTS, HOLD_GRIPPER, PICK_PLACE_HORIZON, SORT_STEP
 SORT_ORDER: tuple[str, ...] = ("cereal", "milk", "can", "bread")
 
 
+#: m: in the sorts, place carries the held object over the others with this much room (`Task.carry_clearance`);
+#: chosen on validation seeds 1000-1039 (docs/SORT.md).
+SORT_CARRY_CLEARANCE: float = 0.03
+
+
 def sort_task(objects: tuple[str, ...] = ALL_OBJECTS) -> Task:
     """robosuite's PickPlace with `objects` in the left bin at once; success: every one in its own bin."""
     return Task(
@@ -23,6 +28,7 @@ def sort_task(objects: tuple[str, ...] = ALL_OBJECTS) -> Task:
         termination=lambda env, info: bool(info["all_placed"]), success=all_placed,
         horizon=SORT_STEPS_PER_OBJECT * len(objects), options=("home", "reach", "grasp", "place", "release"),
         manager_options=("pick_place",), order=tuple(o for o in SORT_ORDER if o in objects),
+        carry_clearance=SORT_CARRY_CLEARANCE,
         description=f"sort {', '.join(objects)} from the left bin each into its quarter of the right bin")
 
 
