@@ -54,9 +54,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "e.g. --task sort_reach with the sort pipeline's reaches among the other objects (fine-tune "
                         "with --init-from)")
     p.add_argument("--collector", choices=("serial", "async"), default=None,
-                   help="serial (default): step and update in turn, deterministic, resumes bit for bit; async: a "
-                        "collector process steps the env with the newest weights while this one updates, the same "
-                        "updates per env step (about 1.25x faster on 2 cores; docs/PERFORMANCE.md)")
+                   help="default: the recipe's (async for the reach recipe, serial for the others). serial: step "
+                        "and update in turn, deterministic, resumes bit for bit; async: a collector process steps "
+                        "the env with the newest weights while this one updates, the same updates per env step "
+                        "(about 1.25x faster on 2 cores, the same success on two training seeds; "
+                        "docs/PERFORMANCE.md)")
 
 
 def resolve(args: argparse.Namespace):
