@@ -174,6 +174,10 @@ class PickPlaceEnv(gym.Env):
         self.bin_half = np.asarray(rs.bin_size[:2], dtype=np.float64) / 2
         #: The strict "placed" criterion (`envs.placement`): in its quarter, out of the hand, at rest.
         self._placement = PlacementCheck(rs)
+        #: How each object (robosuite's index) hangs below its grasp point when held (`envs.place_goal.HeldShape`).
+        self._held_shapes = tuple(place_goal.held_shape(self.model, rs.obj_body_id[o.name],
+                                                        objs.GRASP[objs.OBJECTS[i]].offset)
+                                  for i, o in enumerate(rs.objects))
         #: P_place per object (robosuite's index), from the objects', gripper's and bin's collision geometry
         #: (`envs.place_goal`).
         self.p_places: tuple[np.ndarray, ...] = self._release_points()
@@ -207,8 +211,7 @@ class PickPlaceEnv(gym.Env):
         depth = place_goal.gripper_depth(m, self.data, self.refs.site_id, gripper)
         bin2 = m.body("bin2").id
         out = []
-        for i, o in enumerate(rs.objects):
-            shape = place_goal.held_shape(m, rs.obj_body_id[o.name], objs.GRASP[objs.OBJECTS[i]].offset)
+        for i, shape in enumerate(self._held_shapes):
             quarter = place_goal.bin_quarter(m, self.data, bin2, rs.target_bin_placements[i][:2])
             out.append(place_goal.release_point(shape, quarter, self._base_xy, depth))
         return tuple(out)
@@ -245,11 +248,9 @@ class PickPlaceEnv(gym.Env):
         """Grip-site height (m) at which the selected object, held upright at its grasp point, passes `clearance`
         above the highest collision point of the episode's other objects as they lie now (`envs.place_goal`);
         -inf with no other object."""
-        m, i = self.model, self.target_bin
-        hang = place_goal.held_shape(m, self._obj_body, objs.GRASP[objs.OBJECTS[i]].offset).hang
-        tops = [place_goal.body_top(m, self.data, self._object_body(self.object_index(o)))
+        tops = [place_goal.body_top(self.model, self.data, self._object_body(self.object_index(o)))
                 for o in self.objects if o != self.object_name]
-        return max(tops) + hang + clearance if tops else -np.inf
+        return max(tops) + self._held_shapes[self.target_bin].hang + clearance if tops else -np.inf
 
     def object_index(self, name: str) -> int:
         """robosuite's index of object `name` (its object_id and target bin)."""

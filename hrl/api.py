@@ -15,7 +15,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Optional, Sequence
 
@@ -127,13 +127,14 @@ class RunSpec:
     place: Optional[Path]
     recovery: Optional[Path]
     manager_checkpoint: Optional[str]
-    perturb: tuple[str, ...]
-    log_mcap: Optional[str]
-    camera: Optional[str]
-    camera_size: tuple[int, int]
-    video: Optional[str]
-    fps: float
-    checkpoints: dict[str, str]
+    # what is perturbed and recorded: by default nothing, as `run`'s own defaults
+    perturb: tuple[str, ...] = ()
+    log_mcap: Optional[str] = None
+    camera: Optional[str] = None
+    camera_size: tuple[int, int] = (320, 240)
+    video: Optional[str] = None
+    fps: float = 10.0
+    checkpoints: dict[str, str] = field(default_factory=dict)
     dataset: bool = False
     """Record each episode (`hrl.datasets.record`): the session returns (result, record)."""
 
@@ -416,8 +417,8 @@ def manager_settings(task: Any, **given: Any) -> tuple[Any, dict[str, Any]]:
     if unknown:
         raise UserError(f"manager recipe {recipe.name}: unknown train keys {unknown}; known: {sorted(MANAGER_SETTINGS)}")
     default = {f.name: f.default for f in fields(TrainManagerConfig)}
-    return recipe, {n: next(v for v in (given.get(n), recipe.train.get(n), default[field]) if v is not None)
-                    for n, field in MANAGER_SETTINGS.items()}
+    return recipe, {n: next(v for v in (given.get(n), recipe.train.get(n), default[attr]) if v is not None)
+                    for n, attr in MANAGER_SETTINGS.items()}
 
 
 def train_manager(task: str = "pick_place", *, run_dir: Optional[str] = None, iterations: Optional[int] = None,

@@ -68,8 +68,7 @@ def record_starts(task: str, option: str, episodes: int, seed: int, *, reach_che
     reach, place, recovery = resolve_options(reach_checkpoint, place_checkpoint, reach_recovery_checkpoint, scripted,
                                              spec)
     origin = provenance({"reach": reach, "place": place, "reach_recovery": recovery})
-    rs = RunSpec(spec.name, "fixed", seed, None, reach, place, recovery, None, (), None, None, (320, 240), None, 10.0,
-                 {})
+    rs = RunSpec(spec.name, "fixed", seed, None, reach, place, recovery, None)
     n = min(workers, episodes)
     t0 = time.perf_counter()
     with progress(total=episodes, desc=f"record-starts {option}" + (f" x{n}" if n > 1 else ""), unit="ep") as bar:

@@ -33,8 +33,7 @@ def main() -> None:
     task = get_task(a.task)
     reach, place, rec = resolve_options(None, None, None, False, task)
     ck = shipped_manager_checkpoint(task) if a.manager == "learned" else None
-    sess = EpisodeSession(RunSpec(task.name, a.manager, a.seed, None, reach, place, rec, ck, (), None, None,
-                                  (320, 240), None, 10.0, {}))
+    sess = EpisodeSession(RunSpec(task.name, a.manager, a.seed, None, reach, place, rec, ck))
     base = sess.env.unwrapped
     rs = base.robosuite
     body = {o: rs.obj_body_id[rs.objects[base.object_index(o)].name] for o in base.objects}
