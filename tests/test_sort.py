@@ -330,6 +330,22 @@ def test_the_shipped_sort_manager_chooses_among_pick_place_pairs():
     assert m.meta["observation"] == "multi" and m.meta["task"] == "sort"
 
 
+@pytest.mark.parametrize("task,objects", [("sort_can_bread", ("can", "bread")), ("sort_cereal_milk", ("cereal", "milk"))])
+def test_each_two_object_task_ships_a_learned_manager_over_its_own_objects(task, objects):
+    """`hrl run --task T --manager learned` without a checkpoint runs the pair's own manager: one pick_place per
+    object of the task, in the task's object order, trained on that task."""
+    from envs.tasks import get_task
+    from hrl.defaults import shipped_manager
+    from hrl.managers.learned import LearnedManager
+
+    path = shipped_manager(task)
+    assert path is not None and path.name == f"{task}_manager.pt"
+    m = LearnedManager(path)
+    assert get_task(task).objects == objects
+    assert m.option_names == [f"pick_place@{o}" for o in objects]
+    assert m.meta["observation"] == "multi" and m.meta["task"] == task
+
+
 def test_multi_object_end_states_add_up_to_one():
     """Each object of a multi-object episode has its own end state; the summary's end states are fractions of
     (episode, object) pairs, counted by hand here: 8 pairs, 5 placed, 2 toppled, 1 upright."""
