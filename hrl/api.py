@@ -24,6 +24,9 @@ from hrl.provenance import provenance
 
 #: The managers `run` knows.
 MANAGERS: tuple[str, ...] = ("fixed", "retry", "learned")
+#: The camera image (width, height in pixels) and frame rate (Hz) of `--camera` and `--video` unless given.
+CAMERA_SIZE: tuple[int, int] = (320, 240)
+CAMERA_FPS: float = 10.0
 
 
 def resolve_options(reach_checkpoint: Optional[str] = None, place_checkpoint: Optional[str] = None,
@@ -131,9 +134,9 @@ class RunSpec:
     perturb: tuple[str, ...] = ()
     log_mcap: Optional[str] = None
     camera: Optional[str] = None
-    camera_size: tuple[int, int] = (320, 240)
+    camera_size: tuple[int, int] = CAMERA_SIZE
     video: Optional[str] = None
-    fps: float = 10.0
+    fps: float = CAMERA_FPS
     checkpoints: dict[str, str] = field(default_factory=dict)
     dataset: bool = False
     """Record each episode (`hrl.datasets.record`): the session returns (result, record)."""
@@ -219,8 +222,8 @@ def run(task: str = "pick_place", manager: str = "fixed", episodes: int = 20, se
         object: Optional[str] = None, scripted: bool = False, reach_checkpoint: Optional[str] = None,
         place_checkpoint: Optional[str] = None, reach_recovery_checkpoint: Optional[str] = None,
         manager_checkpoint: Optional[str] = None, perturb: Sequence[str] = (), log_mcap: Optional[str] = None,
-        camera: Optional[str] = None, camera_size: tuple[int, int] = (320, 240), video: Optional[str] = None,
-        fps: float = 10.0, workers: int = 1, episode_results: Optional[list] = None, dataset: Optional[str] = None,
+        camera: Optional[str] = None, camera_size: tuple[int, int] = CAMERA_SIZE, video: Optional[str] = None,
+        fps: float = CAMERA_FPS, workers: int = 1, episode_results: Optional[list] = None, dataset: Optional[str] = None,
         dataset_format: str = "robomimic", dataset_only: Optional[str] = None, append: bool = False) -> dict[str, Any]:
     """Episodes seed, seed+1, ... of `task` with `manager` over the task's options; returns the summary that
     `hrl run --json` writes (`hrl.metrics.summarize`: rates overall and per object, end states, failures with their

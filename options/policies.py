@@ -86,30 +86,30 @@ class ScriptedPlace:
 class CarryOver:
     """Among several objects: carry the held object over the others, then let `policy` finish the place.
 
-    The scripted carry (`Transfer`, as `ScriptedPlace`) rises to the env's `carry_height(clearance)` (the held
-    object's lowest point `clearance` above the highest of the others; at least SAFE_Z), crosses at that height,
-    and hands over to `policy` once above P_place, for the descent. The trained place, carrying as it learnt alone
-    in the scene, swept the tall boxes (cereal, milk) through their neighbours in `sort`.
+    The scripted carry is a `ScriptedPlace` whose `Transfer` crosses higher: it rises to the env's
+    `carry_height(clearance)` (the held object's lowest point `clearance` above the highest of the others; at least
+    SAFE_Z), crosses at that height, and hands over to `policy` once above P_place, for the descent. The trained
+    place, carrying as it learnt alone in the scene, swept the tall boxes (cereal, milk) through their neighbours
+    in `sort`.
     """
 
     def __init__(self, policy: Policy, clearance: float) -> None:
         self.policy, self.clearance = policy, clearance
-        self.env: Any = None
+        self.carry = ScriptedPlace()
         self.handed = False
-        self.path = Transfer(SAFE_Z)
 
     def bind(self, env: Any) -> None:
         """Measure the carry height at the place's start (the others lie where they are now)."""
-        self.env, self.handed = env, False
-        self.path = Transfer(max(SAFE_Z, float(env.carry_height(self.clearance))))
+        self.carry.bind(env)
+        self.carry.path.safe_z = max(SAFE_Z, float(env.carry_height(self.clearance)))
+        self.handed = False
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         if not self.handed:
-            e = self.env
-            target = self.path.target(e.data.site_xpos[e.refs.site_id], e.p_place)
-            if self.path.phase != "descend":
-                return pd_action(e.model, e.data, e.refs, target, e.torque_scale, None, gripper=GRASP_ACTION[7])
-            self.handed = True
+            a = self.carry(obs)
+            if self.carry.path.phase != "descend":
+                return a
+            self.handed = True  # above P_place: the scripted carry's last action is not used
         return self.policy(obs)
 
 

@@ -2,7 +2,8 @@
 
 Runs episodes of `hrl run --task T --manager M` with the shipped options and reads every object's tilt from MuJoCo
 at the start and end of each option, and of each part of a compound option (`pick_place`'s home, reach, grasp,
-place, release); an object whose tilt crosses 45 degrees during one is reported with it.
+place, release); an object whose tilt crosses `envs.pick_place_env.TOPPLE_DEG` (45 degrees) during one is
+reported with it.
 
     python scripts/sort_topples.py --task sort --manager learned --seed 1000 --episodes 12 --json topples.json
 """
@@ -15,12 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
+from envs.pick_place_env import TOPPLE_DEG
 from envs.tasks import get_task
 from hrl.api import EpisodeSession, RunSpec, resolve_options, shipped_manager_checkpoint
 from hrl.episode import run_episode
-
-TOPPLED_DEG: float = 45.0
-
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -49,7 +48,7 @@ def main() -> None:
 
     def end(step: int) -> None:
         for o in base.objects:
-            if cur["before"][o] <= TOPPLED_DEG < tilt(o):
+            if cur["before"][o] <= TOPPLE_DEG < tilt(o):
                 events.append({"option": cur["what"], "object": o, "step": step})
 
     def on_option(kind: str, k, step: int) -> None:  # a primitive option (the fixed manager's), or a compound's span

@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from hrl.api import MANAGERS  # the managers --manager takes
+from hrl.api import CAMERA_FPS, CAMERA_SIZE, MANAGERS  # the managers --manager takes; the camera's defaults
 from hrl.atomic import write_text_atomic
 
 NAME = "run"
@@ -49,10 +49,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--video", default=None, metavar="DIR",
                    help="write each episode as DIR/<manager>/episode_<i>_<outcome>.mp4, the running option drawn on "
                         "the frames")
-    p.add_argument("--fps", type=float, default=10.0,
-                   help="camera frames per second of simulated time (the control rate is 20 Hz; default 10)")
-    p.add_argument("--camera-size", default="320x240", metavar="WxH",
-                   help="camera image width x height in pixels, both even (default 320x240)")
+    p.add_argument("--fps", type=float, default=CAMERA_FPS,
+                   help="camera frames per second of simulated time (the control rate is 20 Hz; default "
+                        f"{CAMERA_FPS:g})")
+    p.add_argument("--camera-size", default="{}x{}".format(*CAMERA_SIZE), metavar="WxH",
+                   help="camera image width x height in pixels, both even (default %(default)s)")
     p.add_argument("--perturb", action="append", default=None, metavar="KIND:P",
                    help="perturb each episode with probability P: drop:P (the object is dropped during place) or "
                         "miss:P (the reach stops short, so the grasp closes early); once per kind")
