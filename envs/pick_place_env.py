@@ -14,7 +14,7 @@ from envs.placement import REST_SPEED, Placement, PlacementCheck
 from envs.predicates import place_done, reach_done
 from envs.layout import ACT_DIM, OBS_DIM, OBS_LAYOUT, P_EE, P_PICK
 from envs.rewards import (REACH_WEIGHTS, align_term, check_yaw_shape, energy_forces, reward_terms,
-                          yaw_term)
+                          tilt_term, yaw_term)
 from envs.fast import FastStepper, fast_reset
 from envs.scene import TORQUE_SCALE, make_pick_place, reseed
 from envs.scripted import ArmRefs, hand_yaw, yaw_error
@@ -81,6 +81,7 @@ class PickPlaceEnv(gym.Env):
         yaw_weight: float = 0.0,
         yaw_shape: str = "sin2",
         align_weight: float = 0.0,
+        tilt_weight: float = 0.0,
     ) -> None:
         #: The task, as data (`envs.tasks.Task`).
         self.task: Task = task if isinstance(task, Task) else get_task(task)
@@ -104,6 +105,12 @@ class PickPlaceEnv(gym.Env):
         #: Weight of `envs.rewards.align_term` (turned while low over the object) while the goal is
         #: P_pick; 0 (the default) is the paper's reward.
         self.align_weight = float(align_weight)
+        if tilt_weight < 0:
+            raise UserError(f"tilt_weight must be >= 0 (the term is -tilt_weight * the objects' lost uprightness), "
+                            f"got {tilt_weight}")
+        #: Weight of `envs.rewards.tilt_term` (objects tipped over since the start, the held one excepted);
+        #: 0 (the default) is the paper's reward.
+        self.tilt_weight = float(tilt_weight)
         self.max_start_tries = max_start_tries
         self._start_state = start_state
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(OBS_DIM,), dtype=np.float32)
@@ -292,6 +299,10 @@ class PickPlaceEnv(gym.Env):
         g = rs.robots[0].gripper["right"]
         return {o: bool(rs._check_grasp(gripper=g, object_geoms=self._object_model(self.object_index(o))))
                 for o in self.objects}
+
+    def object_ups(self) -> np.ndarray:
+        """(N,) the world z of each object's z axis (the cosine of its tilt; 1 upright), in `self.objects` order."""
+        return np.array([self.data.xmat[self._object_body(self.object_index(o))][8] for o in self.objects])
 
     def object_pose(self, name: str) -> np.ndarray:
         """(7,) object `name`'s body position (m) and orientation quaternion (x, y, z, w)."""
@@ -510,6 +521,11 @@ class PickPlaceEnv(gym.Env):
                 terms["r_yaw"] = yaw_term(e, self.yaw_weight, self.yaw_shape)
             if self.align_weight > 0:
                 terms["r_align"] = align_term(e, float(np.hypot(d[0], d[1])), float(d[2]), self.align_weight)
+        if self.tilt_weight > 0:
+            ups = self.object_ups()
+            if held:  # the object in the hand turns with it: not a knock-over
+                ups[self.objects.index(self.object_name)] = self._up_start[self.objects.index(self.object_name)]
+            terms["r_tilt"] = tilt_term(self._up_start, ups, self.tilt_weight)
         info["reward_terms"] = terms
         info["dist_to_goal"] = float(np.linalg.norm(d))
         terminated = self.task.termination(self, info)
@@ -557,6 +573,8 @@ class PickPlaceEnv(gym.Env):
         #: P_pick (3,), m, where the episode starts (after the start-state producer): a fixed reference for a
         #: goal that must not move with the object, such as a lift's (docs/EXTENDING.md).
         self.start_pick: np.ndarray = self.p_pick().copy()
+        #: (N,) each object's uprightness (`object_ups`) where the episode starts, for `envs.rewards.tilt_term`.
+        self._up_start: np.ndarray = self.object_ups()
         obs = self.observe()
         info = self._info(obs)
         #: The latest observation and info, for option runners that start mid-episode.

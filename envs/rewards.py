@@ -112,6 +112,23 @@ def align_term(yaw_error: float, dxy: float, dz: float, weight: float) -> float:
     return float(-weight * np.clip((abs(yaw_error) - ALIGN_TOL) / ALIGN_TOL, 0.0, 1.0))
 
 
+def tilt_term(up_start: np.ndarray, up_now: np.ndarray, weight: float) -> float:
+    """Knock-over term r_tilt (not in the paper; off when weight is 0): a cost for tipping objects over.
+
+    -weight * sum_o max(0, u0_o - u_o), where u_o is the world z of object o's z axis (the cosine of its tilt)
+    now and u0_o where the option started. An object knocked onto its side costs about `weight` per step for the
+    rest of the episode; a 20 degree tilt 6% of it; objects that were already lying at the start cost nothing
+    more unless tipped further. Among the sort's four objects the trained reach, which cannot see the others
+    (Eq. 9 holds the selected object only), knocks the milk over on its way to it.
+
+    Args:
+        up_start: (N,) u0 of each object counted, at the option's start.
+        up_now: (N,) u now.
+        weight: >= 0.
+    """
+    return float(-weight * np.maximum(np.asarray(up_start) - np.asarray(up_now), 0.0).sum())
+
+
 def energy_forces(actuator_force: np.ndarray, arm_idx: np.ndarray, finger_idx: np.ndarray) -> np.ndarray:
     """The 8 forces F_i of Eq. 18 from MuJoCo's `data.actuator_force`.
 

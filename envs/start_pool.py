@@ -113,6 +113,12 @@ class PooledStart:
     def __init__(self, path: str | Path) -> None:
         self.path = str(path)
         self._pool: Optional[StartPool] = None
+        self._pinned: Optional[int] = None
+
+    def pin(self, index: int) -> None:
+        """Make the next reset restore state `index` (mod the pool's size) instead of a drawn one: an evaluation
+        goes through the pool in order, each start once (`hrl eval-option --start-pool`)."""
+        self._pinned = int(index)
 
     @property
     def pool(self) -> StartPool:
@@ -126,6 +132,8 @@ class PooledStart:
         if pool.states.shape[1] != size:
             raise UserError(f"start pool {self.path} holds states of {pool.states.shape[1]} numbers, but this scene's "
                             f"have {size}: it was recorded on another scene (task {pool.task}); record one here")
-        i = int(env.np_random.integers(len(pool)))
+        i = int(env.np_random.integers(len(pool)))  # drawn either way: a pinned reset leaves the generator as a drawn one
+        if self._pinned is not None:
+            i, self._pinned = self._pinned % len(pool), None
         env.load_start(pool.states[i], env.SCENE_OBJECTS[int(pool.objects[i])], pool.gripper[i])
         return True

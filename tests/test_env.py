@@ -114,6 +114,39 @@ def test_align_weight_adds_the_align_term_to_the_reach_reward():
         envs.make("reach", align_weight=-0.1)
 
 
+def test_tilt_weight_charges_for_an_object_knocked_over():
+    """The knock-over term (`envs.rewards.tilt_term`): with the can laid on its side by hand (a quarter turn about x,
+    so the world z of its axis is cos 90 degrees = 0), the step costs tilt_weight * (1 - 0); an upright scene costs
+    nothing, and without the weight there is no term."""
+    import mujoco
+
+    from envs.rewards import tilt_term
+
+    assert tilt_term(np.array([1.0, 1.0, 0.5]), np.array([0.5, 1.0, 0.9]), 2.0) == pytest.approx(-1.0)  # 2 * 0.5
+    env = envs.make("sort_reach", seed=0, tilt_weight=0.5)
+    plain = envs.make("sort_reach", seed=0)
+    try:
+        env.reset(seed=3)
+        plain.reset(seed=3)
+        _, _, _, _, info = env.step(np.zeros(8, dtype=np.float32))
+        assert info["reward_terms"]["r_tilt"] == pytest.approx(0.0, abs=1e-3)
+        assert "r_tilt" not in plain.step(np.zeros(8, dtype=np.float32))[4]["reward_terms"]
+        base = env.unwrapped
+        body = base._object_body(base.object_index("can"))
+        qadr = base.model.jnt_qposadr[base.model.body_jntadr[body]]
+        base.data.qpos[qadr + 2] += 0.03  # lifted clear of the floor, then laid down
+        base.data.qpos[qadr + 3:qadr + 7] = [np.cos(np.pi / 4), np.sin(np.pi / 4), 0.0, 0.0]  # w, x, y, z
+        mujoco.mj_forward(base.model, base.data)
+        _, reward, _, _, info = env.step(np.zeros(8, dtype=np.float32))
+        assert info["reward_terms"]["r_tilt"] == pytest.approx(-0.5, abs=0.02)
+        assert reward == pytest.approx(sum(info["reward_terms"].values()))
+    finally:
+        env.close()
+        plain.close()
+    with pytest.raises(ValueError, match="tilt_weight must be >= 0"):
+        envs.make("reach", tilt_weight=-0.1)
+
+
 def test_same_seed_same_trajectory():
     a = envs.make("reach", seed=5)
     b = envs.make("reach", seed=99)

@@ -72,9 +72,15 @@ def test_training_and_evaluation_start_from_the_pool(pool_file, tmp_path):
                      "--run-dir", str(run), "--config", str(cfg)]) == 0
     assert json.loads((run / "config.json").read_text())["train"]["start_pool"] == str(pool_file)
     out = tmp_path / "eval.json"
+    pool = StartPool.load(pool_file)
     assert hrl_main(["eval-option", "reach", "--task", "sort_reach", "--start-pool", str(pool_file), "--checkpoint",
-                     str(run / "policy.pt"), "--episodes", "2", "--num-envs", "1", "--json", str(out)]) == 0
-    assert json.loads(out.read_text())["start_pool"] == str(pool_file)
+                     str(run / "policy.pt"), "--episodes", str(len(pool)), "--num-envs", "2", "--json", str(out)]) == 0
+    res = json.loads(out.read_text())
+    assert res["start_pool"] == str(pool_file)
+    # an evaluation runs each recorded start once, in order: its objects are the pool's, start for start
+    counts = {o: int((pool.objects == envs.OBJECTS.index(o)).sum()) for o in ("can", "bread")}
+    assert {o: r["episodes"] for o, r in res["per_object"].items()} == counts
+    assert all(0.0 <= r["knocked_over_rate"] <= 1.0 for r in res["per_object"].values())
 
 
 def test_bad_pools_and_conflicting_settings_are_one_line_errors(tmp_path, capsys):

@@ -2,6 +2,7 @@
 
 import json
 
+import numpy as np
 import pytest
 import torch
 
@@ -42,6 +43,35 @@ def test_training_writes_checkpoint_events_config_and_resumes(tmp_path, tiny_con
     obs = np.random.default_rng(0).normal(size=52).astype(np.float32)
     np.testing.assert_array_equal(full(obs), small(obs))
     assert (run / "policy.pt").stat().st_size < ckpt.newest(run).stat().st_size / 5
+
+
+@pytest.mark.parametrize("collector", ["serial", "async"])
+def test_a_fine_tune_warms_up_with_the_policy_it_starts_from(tmp_path, collector):
+    """Before `learning_starts` a new run acts uniformly at random, but a fine-tune (--init-from) acts with the policy
+    it starts from: random actions would undo it. The source's actor is made constant by hand (output weights zero,
+    mean 0.9, log-std at its floor of -5), so its every action is tanh(0.9) = 0.716 to within 0.02 (std 0.007 before the squash)."""
+    cfg = tmp_path / "warm.json"
+    cfg.write_text(json.dumps({"sac": dict(TINY["sac"], learning_starts=1000),
+                               "train": dict(TINY["train"], collector=collector)}))
+    src = tmp_path / "src"
+    assert hrl_main(["train-option", "reach", "--recipe", "paper", "--steps", "60", "--run-dir", str(src),
+                     "--config", str(cfg)]) == 0
+    fresh = ckpt.load(ckpt.newest(src))["buffer"]["actions"].numpy()
+    assert fresh.min() < -0.5 and fresh.max() > 0.5  # uniform in [-1, 1]
+    state = torch.load(ckpt.newest(src), weights_only=False)
+    actor = state["agent"]["actor"]
+    out_w = sorted(k for k in actor if k.endswith(".weight"))[-1]  # the output layer: mean (8) | raw log-std (8)
+    actor[out_w].zero_()
+    bias = actor[out_w.replace("weight", "bias")]
+    bias[:8], bias[8:] = 0.9, -50.0  # tanh(-50) = -1: log-std -5, std 0.007
+    const = tmp_path / "const.pt"
+    torch.save(state, const)
+    run = tmp_path / "tune"
+    assert hrl_main(["train-option", "reach", "--recipe", "paper", "--steps", "60", "--run-dir", str(run),
+                     "--config", str(cfg), "--init-from", str(const)]) == 0
+    acts = ckpt.load(ckpt.newest(run))["buffer"]["actions"].numpy()
+    assert acts.shape == (60, 8)
+    np.testing.assert_allclose(acts, np.tanh(0.9), atol=0.02)  # 6 sd of the noise
 
 
 def test_mismatched_checkpoint_fails_with_both_sizes(tmp_path, tiny_config):

@@ -42,8 +42,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="evaluate on this task's env (default: the option's own, reach or place on PickPlace; "
                         "lift_reach: a reach on robosuite's Lift table)")
     p.add_argument("--start-pool", default=None, metavar="FILE",
-                   help="start every episode from a state of this pool (`hrl record-starts`), drawn by its seed: "
-                        "e.g. --task sort_reach with the sort pipeline's reaches among the other objects")
+                   help="start episode i from state i of this pool (`hrl record-starts`; --episodes N of an N-state "
+                        "pool runs each once): e.g. --task sort_reach with the sort pipeline's reaches among the other "
+                        "objects. knocked_over_rate counts episodes that leave a standing object toppled")
     p.add_argument("--json", default=None, metavar="FILE", help="also write the results as JSON")
     p.add_argument("--log-mcap", default=None, metavar="DIR", help="write each episode as DIR/ep_NNNNNN.mcap")
 

@@ -22,6 +22,7 @@ RECIPES: dict[tuple[str, str], str] = {
     ("reach", "paper"): "reach_paper.json",
     ("reach", "recovery"): "reach_recovery.json",
     ("reach", "nstep"): "reach_nstep.json",
+    ("reach", "clutter"): "reach_clutter.json",
     ("place", "default"): "place.json",
     ("place", "paper"): "place_paper.json",
     # the learned manager's PPO (`hrl train-manager --task T`): one recipe per task, else by kind (`manager_recipe`)
@@ -73,6 +74,8 @@ def beyond_paper(train: Mapping[str, Any], sac: Mapping[str, Any]) -> list[str]:
         out.append(f"grasp-yaw term ({train.get('yaw_shape')}, weight {train['yaw_weight']:g})")
     if train.get("align_weight"):
         out.append(f"align-before-descend term (weight {train['align_weight']:g})")
+    if train.get("tilt_weight"):
+        out.append(f"knock-over term (weight {train['tilt_weight']:g})")
     if train.get("demo_steps"):
         out.append(f"{train['demo_steps']} scripted demonstration steps (noise {train.get('demo_noise', 0):g})")
     if sac.get("bc_weight"):

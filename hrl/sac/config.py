@@ -34,7 +34,8 @@ class SACConfig:
     buffer_size: int = 1_000_000
     """Replay capacity in transitions (all envs together)."""
     learning_starts: int = 2000
-    """Env steps (all envs together) of uniform random actions before the first update."""
+    """Env steps (all envs together) of uniform random actions before the first update (a fine-tune,
+    `TrainConfig.init_from`, acts with the policy it starts from instead)."""
     updates_per_step: float = 1.0
     """Update-to-data ratio: gradient updates per env step; fractions (0.5) and >1 (2.0) allowed."""
     update_every: int = 1

@@ -134,10 +134,10 @@ def _collect_loop(cfg: Any, sac: Any, dims: tuple[int, int], start: tuple[int, i
             n = min(sac.update_every - step % sac.update_every, cfg.steps - step)
             rows: list[tuple] = []
             ends: list[tuple[bool, float, int]] = []
-            if step + n > sac.learning_starts:
+            if step + n > sac.learning_starts or cfg.init_from:
                 have = weights.pull(actor, rms, have)
             for _ in range(n):
-                if step < sac.learning_starts:
+                if step < sac.learning_starts and not cfg.init_from:  # a fine-tune warms up with its own policy
                     a = rng.uniform(-1.0, 1.0, size=(1, act_dim)).astype(np.float32)
                 else:
                     with torch.inference_mode():

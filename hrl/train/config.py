@@ -46,6 +46,9 @@ class TrainConfig:
     align_weight: float = 0.0
     """reach only: weight of the align-before-descending term (`envs.rewards.align_term`): a cost for being
     low over the object while turned more than 20 degrees from the grasp yaw; 0 is the paper's reward."""
+    tilt_weight: float = 0.0
+    """Weight of the knock-over term (`envs.rewards.tilt_term`): a cost per step for each object tipped since the
+    episode's start (the held one excepted), for training among the other objects; 0 is the paper's reward."""
     after_drop: float = 0.0
     """reach only: the fraction of episodes that start where a drop during place leaves the arm and the
     object (`hrl.train.producers.AfterDrop`): the re-reach a manager makes under `--perturb drop`.
@@ -105,6 +108,8 @@ class TrainConfig:
                                 f"{'lift_reach' if self.option == 'reach' else 'place'})")
 
         check_yaw_shape(self.yaw_shape)
+        if self.tilt_weight < 0:
+            raise UserError(f"tilt_weight must be >= 0, got {self.tilt_weight}")
         if not 0.0 <= self.after_drop <= 1.0:
             raise UserError(f"after_drop must be a probability in [0, 1], got {self.after_drop}")
         if self.option == "reach" and self.reach_checkpoint and not self.after_drop:

@@ -9,6 +9,7 @@ from typing import Any, Callable, Optional
 
 import numpy as np
 
+from envs.pick_place_env import TOPPLE_DEG
 from hrl.progress import progress
 from hrl.train import checkpoint as ckpt
 from hrl.train.config import TrainConfig
@@ -23,14 +24,14 @@ class Tally:
 
     def __init__(self, option: str) -> None:
         self.option = option
-        self.rows: list[tuple[str, bool, int, bool, bool]] = []  # object, success, steps, dropped, placed
+        self.rows: list[tuple[str, bool, int, bool, bool, bool]] = []  # object, success, steps, dropped, placed, knocked
         #: Episodes that failed (reach: not Eq. 20; place: not placed), with their reset seeds, so that
         #: one can be replayed alone: `--seed <seed - EVAL_SEED_OFFSET> --episodes 1 --log-mcap DIR`.
         self.failures: list[dict[str, Any]] = []
 
     def add(self, obj: str, success: bool, steps: int, dropped: bool = False, placed: bool = False,
-            seed: Optional[int] = None) -> None:
-        self.rows.append((str(obj), bool(success), int(steps), bool(dropped), bool(placed)))
+            knocked: bool = False, seed: Optional[int] = None) -> None:
+        self.rows.append((str(obj), bool(success), int(steps), bool(dropped), bool(placed), bool(knocked)))
         if not (placed if self.option == "place" else success) and seed is not None:
             self.failures.append({"seed": int(seed), "object": str(obj), "steps": int(steps),
                                   **({"eq21": bool(success), "dropped": bool(dropped)} if self.option == "place" else {})})
@@ -38,9 +39,10 @@ class Tally:
     def success_rate(self) -> float:
         return float(np.mean([r[1] for r in self.rows])) if self.rows else 0.0
 
-    def _rates(self, rows: list[tuple[str, bool, int, bool, bool]]) -> dict[str, Any]:
+    def _rates(self, rows: list[tuple[str, bool, int, bool, bool, bool]]) -> dict[str, Any]:
         out: dict[str, Any] = {"episodes": len(rows), "success_rate": float(np.mean([r[1] for r in rows])),
-                               "mean_steps": float(np.mean([r[2] for r in rows]))}
+                               "mean_steps": float(np.mean([r[2] for r in rows])),
+                               "knocked_over_rate": float(np.mean([r[5] for r in rows]))}
         if self.option == "place":
             out["object_placed_rate"] = float(np.mean([r[4] for r in rows]))
             out["dropped_rate"] = float(np.mean([r[3] for r in rows]))
@@ -57,10 +59,12 @@ class Tally:
 
 def eval_episode(env: Any, option: str, policy: Callable[[np.ndarray], np.ndarray], reset_seed: int,
                  log_path: Optional[Path] = None, metadata: Optional[dict[str, Any]] = None
-                 ) -> tuple[str, bool, int, bool, bool]:
+                 ) -> tuple[str, bool, int, bool, bool, bool]:
     """One deterministic episode of `policy` from `env.reset(seed=reset_seed)`: (object, success, steps, dropped,
-    placed), the row `Tally.add` takes. Place: after Eq. 21 with the object in hand the gripper opens and the object
-    falls (`release_outside_episode`), so placed is the strict outcome. `log_path` writes it as one MCAP option run."""
+    placed, knocked), the row `Tally.add` takes. Place: after Eq. 21 with the object in hand the gripper opens and the
+    object falls (`release_outside_episode`), so placed is the strict outcome. knocked: an object of the scene that
+    stood at the start (within TOPPLE_DEG of upright) lies toppled at the end, the held one excepted. `log_path`
+    writes it as one MCAP option run."""
     import contextlib
 
     from hrl.mcaplog import EpisodeLogger
@@ -69,6 +73,7 @@ def eval_episode(env: Any, option: str, policy: Callable[[np.ndarray], np.ndarra
     from options.runner import OptionResult
 
     obs, info = env.reset(seed=reset_seed)
+    stood = env.unwrapped.object_ups() >= np.cos(np.radians(TOPPLE_DEG))
     bind = getattr(policy, "bind", None)
     if bind is not None:  # scripted controllers read the sim of the episode they act in
         bind(env.unwrapped)
@@ -90,8 +95,11 @@ def eval_episode(env: Any, option: str, policy: Callable[[np.ndarray], np.ndarra
             reason = Reason.SUCCESS if terminated else Reason.TIMEOUT
             log.on_option("end", OptionResult(option, reason, n, ret, obs, info, terminated, truncated), n)
             log.close({"success": bool(terminated), "steps": n, "return": ret})
+    fell = stood & (env.unwrapped.object_ups() < np.cos(np.radians(TOPPLE_DEG)))
+    if info["object_held"]:
+        fell[env.unwrapped.objects.index(str(info["object"]))] = False
     placed = option == "place" and terminated and not lost and release_outside_episode(env.unwrapped)
-    return str(info["object"]), bool(terminated), n, bool(lost), bool(placed)
+    return str(info["object"]), bool(terminated), n, bool(lost), bool(placed), bool(fell.any())
 
 
 def _policy(option: str, checkpoint: Optional[str | Path]) -> Callable[[np.ndarray], np.ndarray]:
@@ -113,10 +121,13 @@ class EvalSession:
         self.policy = _policy(cfg.option, checkpoint)  # before the env: a bad file fails at once
         self.env = make_option_env(cfg)
 
-    def __call__(self, i: int) -> tuple[str, bool, int, bool, bool]:
+    def __call__(self, i: int) -> tuple[str, bool, int, bool, bool, bool]:
         from hrl.mcaplog import episode_path
 
         log = episode_path(self.log_mcap, i) if self.log_mcap else None
+        pin = getattr(self.env.unwrapped._start_state, "pin", None)
+        if pin is not None:  # a start pool: episode i starts from its state i (mod its size), each once
+            pin(i)
         return eval_episode(self.env, self.cfg.option, self.policy, EVAL_SEED_OFFSET + self.cfg.seed + i, log,
                             self.metadata)
 
@@ -134,7 +145,8 @@ def evaluate_checkpoint(option: str, checkpoint: Optional[str | Path], episodes:
 
     reach with `after_drop` > 0: that fraction of the episodes start where a drop during place (by
     `place_checkpoint`, or the scripted place) leaves the arm and the object (`TrainConfig.after_drop`).
-    `start_pool`: every episode starts from a state of that pool (`envs.start_pool`), drawn by its seed.
+    `start_pool`: episode i starts from the pool's state i (`envs.start_pool`), so N episodes of an N-state pool run
+    each recorded start once.
 
     `num_envs` > 1 runs whole episodes in that many worker processes (`hrl.parallel`), each with its own env and
     policy; every episode depends on its seed alone, so the result is the same as one process's.
@@ -149,7 +161,7 @@ def evaluate_checkpoint(option: str, checkpoint: Optional[str | Path], episodes:
     n = min(num_envs, episodes)
     t0 = time.perf_counter()
     with progress(total=episodes, desc=f"eval {option}" + (f" x{n}" if n > 1 else ""), unit="ep") as bar:
-        def add(i: int, row: tuple[str, bool, int, bool, bool]) -> None:
+        def add(i: int, row: tuple[str, bool, int, bool, bool, bool]) -> None:
             tally.add(*row, seed=EVAL_SEED_OFFSET + seed + i)
             bar.update(1)
             bar.set_postfix(success=f"{tally.success_rate():.0%}")

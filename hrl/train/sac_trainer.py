@@ -38,6 +38,8 @@ def option_env_kwargs(cfg: TrainConfig) -> dict[str, Any]:
         kw["yaw_shape"] = cfg.yaw_shape
     if cfg.option == "reach" and cfg.align_weight:
         kw["align_weight"] = cfg.align_weight
+    if cfg.tilt_weight:
+        kw["tilt_weight"] = cfg.tilt_weight
     if cfg.option == "reach" and cfg.after_drop > 0:
         kw["start_state"] = AfterDrop(cfg.after_drop, cfg.place_checkpoint, reach_checkpoint=cfg.reach_checkpoint)
     if cfg.option == "place":
@@ -254,7 +256,7 @@ class Trainer:
         obs, _ = self.env.reset(seed=episode_seed(cfg, self.episode))
         ep_ret, ep_len = np.zeros(n), np.zeros(n, dtype=int)
         while self.step < cfg.steps:
-            if self.step < sac.learning_starts:
+            if self.step < sac.learning_starts and not cfg.init_from:  # a fine-tune warms up with its own policy
                 actions = self.agent.random_act(n, self.rng)
             else:
                 actions = self.agent.act(obs)
