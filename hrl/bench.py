@@ -232,3 +232,52 @@ def bench_eval(episodes: int = 40, seed: int = 20000, workers: int = 0) -> dict[
         "eval_ratio": {k: v / ref for k, v in rates.items()},
         "workers_speedup": {k: rates[f"{k}_workers_{n}"] / rates[f"{k}_in_process"] for k in ("pipeline", "reach")},
     }
+
+
+def bench_update(updates: int = 200, seed: int = 0, threads: tuple[int, ...] = (1, 2)) -> dict[str, Any]:
+    """The SAC update of the reach recipe (`hrl/recipes/reach.json`: batch 256, 256x256, LayerNorm critics, the
+    behaviour-cloning term) against this machine's own matrix-multiply rate, in one run, per torch thread count.
+
+    FLOPs per update come from torch's own counter (`torch.utils.flop_counter`: the matrix products of the forward
+    and backward passes). The reference is a 256x256 by 256x256 float32 product, the update's largest shape, timed
+    the same way. `update_vs_gemm` is the share of that rate the update reaches: near 1, only fewer FLOPs per env
+    step (a smaller batch or network, fewer updates) make training faster; well below it, the update's other
+    work (small layers, element-wise ops, the optimiser) does.
+    """
+    import torch
+    from torch.utils.flop_counter import FlopCounterMode
+
+    from hrl import recipes
+    from hrl.sac import ReplayBuffer, SACAgent, SACConfig
+
+    if updates < 1:
+        raise UserError("--steps (updates per measurement) must be at least 1")
+    rng = np.random.default_rng(seed)
+    sac_d = {k: v for k, v in recipes.load("reach").sac.items() if k != "torch_threads"}
+    buf = ReplayBuffer(52, 8, 10_000)
+    x = rng.normal(size=(5000, 52)).astype(np.float32)
+    buf.add_batch(x, rng.uniform(-1, 1, (5000, 8)), rng.normal(size=5000), x, np.zeros(5000), np.zeros(5000))
+    before = torch.get_num_threads()
+    out: dict[str, Any] = {"batch_size": sac_d.get("batch_size"), "recipe": "reach", "per_threads": {}}
+    try:
+        for n in threads:
+            agent = SACAgent(52, 8, SACConfig(**sac_d, torch_threads=n))
+            bs = agent.cfg.batch_size
+
+            def update() -> None:
+                agent.update(buf.sample(bs, rng), buf.sample(bs, rng))
+
+            for _ in range(10):
+                update()
+            with FlopCounterMode(display=False) as counter:
+                update()
+            flops = float(counter.get_total_flops())
+            ups = _rate(update, updates)
+            a, b = torch.randn(256, 256), torch.randn(256, 256)
+            gemm = 2 * 256**3 * _rate(lambda: a @ b, 20 * updates)
+            out["update_gflop"] = flops / 1e9
+            out["per_threads"][str(n)] = {"update_ms": 1e3 / ups, "update_gflops": flops * ups / 1e9,
+                                          "gemm_gflops": gemm / 1e9, "update_vs_gemm": flops * ups / gemm}
+    finally:
+        torch.set_num_threads(before)
+    return out

@@ -2,6 +2,8 @@
 
 import json
 
+import pytest
+
 from hrl.cli import main as hrl_main
 
 
@@ -80,3 +82,19 @@ def test_run_json_lists_the_unplaced_episodes_with_their_options():
                                 "fingers_on_object": True, "unplaced_because": ["fingers_on_object"],
                                 "robosuite_placed": True}]
     assert res["rates"]["object_placed"] == 0.5 and res["rates"]["robosuite_placed"] == 0.5
+
+
+def test_bench_update_counts_the_reach_recipes_update(tmp_path):
+    """One update of the reach recipe, by hand: the actor (52-256-256-16) runs on s', s and the demonstrations, the
+    twin critics (60-256-256-1) on (s', a'), (s, a) and (s, a_pi); backward, the critic loss through (s, a) (weights and
+    inputs, but no input gradient at the first layer), the actor loss through (s, a_pi) (inputs only) and the actor on
+    s and on the demonstrations. Per row 7 A + 12 C - 2 (60 + 52) 256 multiply-adds, A = 82,944 and C = 81,152 per
+    pass of a network (twin: 2 C), 2 FLOPs each, 256 rows: 766,509,056 FLOPs."""
+    out = tmp_path / "update.json"
+    assert hrl_main(["bench", "update", "--steps", "2", "--json", str(out)]) == 0
+    res = json.loads(out.read_text())
+    a, c = 52 * 256 + 256 * 256 + 256 * 16, 60 * 256 + 256 * 256 + 256
+    assert (a, c) == (82_944, 81_152)
+    assert res["update_gflop"] * 1e9 == pytest.approx(2 * 256 * (7 * a + 12 * c - 2 * (60 + 52) * 256))
+    assert set(res["per_threads"]) == {"1", "2"}
+    assert all(r["update_ms"] > 0 and r["update_vs_gemm"] > 0 for r in res["per_threads"].values())

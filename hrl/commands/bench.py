@@ -3,6 +3,8 @@
   sim    robosuite env.step (reference), our fast env, the physics limit (raw mj_step), vector envs
   train  reference, our env, SAC updates/s, end-to-end SAC training steps/s for several
          update-frequency / thread / overlap variants (`hrl.bench.TRAIN_VARIANTS`)
+  update the reach recipe's SAC update: ms, GFLOP (torch's counter) and the share of this machine's
+         matrix-multiply rate it reaches, per torch thread count
   eval   the fixed pipeline (`hrl run`) and the reach evaluation (`hrl eval-option`), in this process and
          in one worker per core
 """
@@ -19,8 +21,8 @@ HELP = "benchmark simulation or training speed as ratios to plain robosuite (sam
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("what", choices=("sim", "train", "eval"), help="which benchmark")
-    p.add_argument("--steps", type=int, default=None, help="control steps per measurement")
+    p.add_argument("what", choices=("sim", "train", "update", "eval"), help="which benchmark")
+    p.add_argument("--steps", type=int, default=None, help="control steps per measurement (update: SAC updates)")
     p.add_argument("--variants", default=None, metavar="A,B",
                    help="train only: comma-separated training variants (default all; see hrl.bench.TRAIN_VARIANTS)")
     p.add_argument("--episodes", type=int, default=40, help="eval only: episodes per measurement (default 40)")
@@ -29,9 +31,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from hrl.bench import bench_eval, bench_sim, bench_train
+    from hrl.bench import bench_eval, bench_sim, bench_train, bench_update
 
-    if args.what == "eval":
+    if args.what == "update":
+        res = bench_update(**({"updates": args.steps} if args.steps else {}))
+    elif args.what == "eval":
         res = bench_eval(args.episodes, workers=args.workers)
     elif args.what == "sim":
         res = bench_sim(**({"steps": args.steps} if args.steps else {}))
@@ -58,5 +62,5 @@ def _fmt(x: object) -> str:
     if isinstance(x, float):
         return f"{x:.2f}"
     if isinstance(x, dict):
-        return "(" + ", ".join(f"{k}={v}" for k, v in x.items()) + ")"
+        return "(" + ", ".join(f"{k}={_fmt(v)}" for k, v in x.items()) + ")"
     return str(x)
