@@ -465,6 +465,16 @@ class PickPlaceEnv(gym.Env):
         self.robosuite.robots[0].gripper["right"].current_action = np.array(gripper, dtype=np.float64, copy=True)
         return obs
 
+    def gripper_command(self) -> float:
+        """robosuite's integrated gripper command (`current_action`, first finger): 0 where `reset` leaves it (the
+        fingers half open), +1 fully open, -1 fully closed; each step's gripper action moves it 0.2 by its sign."""
+        return float(np.ravel(self.robosuite.robots[0].gripper["right"].current_action)[0])
+
+    def reset_finger_width(self) -> float:
+        """The distance (m) between the two finger joints where `reset` leaves them (robosuite's gripper init_qpos)."""
+        q = self.robosuite.robots[0].gripper["right"].init_qpos
+        return float(q[0] - q[1])
+
     def start_record(self) -> tuple[np.ndarray, int, np.ndarray]:
         """What `load_start` restores, from now: (robosuite's flattened state, the selected object's index, the
         gripper's integrated command)."""

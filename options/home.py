@@ -14,7 +14,6 @@ import numpy as np
 
 from envs.layout import GRIPPER_QPOS, OBS_LAYOUT, QDOT
 from envs.scripted import OPEN, pd_action
-from envs.start_states import CLOSED_WIDTH
 from options.base import Option, Reason
 from options.registry import Flag, OptionSpec, register_option, succeeded
 
@@ -29,6 +28,19 @@ CLEAR_Z: float = 1.05
 #: release ends as soon as the object is in its bin, with the fingers still beside it.
 RISE: float = 0.1
 RISE_STEPS: int = 30
+#: Home ends with the fingers within this (m) of the width `reset` leaves them at.
+WIDTH_TOLERANCE: float = 0.004
+
+
+def gripper_to_reset(env: Any) -> float:
+    """The gripper action (Eq. 11) that brings robosuite's integrated gripper command back to where `reset` leaves it
+    (`PickPlaceEnv.gripper_command`, 0: the fingers half open), one 0.2 step at a time, then holds it.
+
+    The trained reach starts from that gripper in training. From a fully open one (where a release leaves it) its first
+    steps differ, and in the sorts it knocked the milk over on the way to it: 5.5% of the milk's reaches on validation
+    starts, 0.9% with the gripper put back (docs/SORT.md)."""
+    c = env.gripper_command()
+    return float(np.sign(c)) if abs(c) > 0.1 else 0.0
 
 
 def _joint_angles(obs: np.ndarray) -> np.ndarray:
@@ -37,13 +49,15 @@ def _joint_angles(obs: np.ndarray) -> np.ndarray:
 
 
 class HomeOption(Option):
-    """Back to robosuite's home pose (`robot.init_qpos`), gripper open: the hand rises RISE straight up, then three
+    """Back to robosuite's home pose (`robot.init_qpos`) and its reset gripper: the hand rises RISE straight up,
+    gripper open, then three
     joint-space PD phases: the hand rises (shoulder and elbow turn up until the grip site is at CLEAR_Z), the base turns alone to its home angle
     (the hand swings round at that height), then every joint goes to its home angle. Driving all joints at once
     from above the right bin swept the hand through the left bin's tall objects (the cereal, the milk).
 
-    Initiation: the hand is empty and some joint is more than TOLERANCE from home. Termination: every joint
-    within TOLERANCE and slower than 0.2 rad/s (success). Budget: 200 steps (10 s; from above the right bin it
+    After the rise the gripper goes back to where `reset` leaves it (`gripper_to_reset`). Initiation: the hand is
+    empty and some joint is more than TOLERANCE from home. Termination: every joint within TOLERANCE and slower than
+    0.2 rad/s, and the fingers within WIDTH_TOLERANCE of their reset width with the command back (success). Budget: 200 steps (10 s; from above the right bin it
     takes 120-150).
     """
 
@@ -98,17 +112,18 @@ class HomeOption(Option):
         tau = KP * (target - q) - KD * obs[QDOT]
         a = np.empty(8, dtype=np.float32)
         a[:7] = np.clip(tau / e.torque_scale, -1.0, 1.0)
-        a[7] = OPEN
+        a[7] = gripper_to_reset(e)  # clear of the objects now: the gripper as `reset` leaves it, for the reach
         return a
 
     def termination(self, obs: np.ndarray, info: Mapping[str, Any]) -> Optional[Reason]:
         q = _joint_angles(obs)
         home = np.abs(q - self._q_home).max() < TOLERANCE and np.abs(obs[QDOT]).max() < 0.2
         width = obs[GRIPPER_QPOS][0] - obs[GRIPPER_QPOS][1]
-        return Reason.SUCCESS if home and width > 2 * CLOSED_WIDTH else None
+        gripper = abs(width - self._env.reset_finger_width()) < WIDTH_TOLERANCE and gripper_to_reset(self._env) == 0.0
+        return Reason.SUCCESS if home and gripper else None
 
 
 register_option(OptionSpec(
     "home", lambda p: HomeOption(),
     flags=(Flag("home", succeeded, "home", "the arm went back to its home pose"),),
-    description="drive the empty arm back to its home pose (scripted joint PD), gripper open"))
+    description="drive the empty arm back to its home pose (scripted joint PD) and the gripper to its reset width"))

@@ -54,7 +54,7 @@ def main() -> None:
     def on_option(kind: str, k, step: int) -> None:  # a primitive option (the fixed manager's), or a compound's span
         if kind == "start":
             cur["option"], cur["parts"] = k, False
-            start(k)
+            start(k if "@" in str(k) else f"{k}@{base.object_name}")  # a primitive option: with its object
         elif not cur["parts"]:  # a compound's parts have reported already
             end(step)
 

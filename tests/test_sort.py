@@ -120,6 +120,30 @@ def test_choices_are_option_object_pairs_and_masks_follow_the_state(sort_env):
     assert env.object_name == "milk"  # the selection is left as it was
 
 
+def test_home_puts_the_gripper_back_where_reset_leaves_it(sort_env):
+    """After a release the fingers are wide open; the trained reach starts, in training, from the half-open gripper
+    of a reset (read here from MuJoCo right after one). Home brings it back: the base swung away with the gripper
+    opened, then home, and the finger width is the reset's to 4 mm, with robosuite's integrated command back at 0."""
+    from options.registry import build_options as by_name
+    from options.runner import run_option
+
+    env = sort_env
+    env.reset(seed=6)
+    idx = env._gripper_qpos_idx
+    reset_width = float(env.data.qpos[idx[0]] - env.data.qpos[idx[1]])
+    away = np.zeros(8, dtype=np.float32)
+    away[0], away[7] = 0.6, -1.0  # the base turns, the gripper opens
+    for _ in range(25):
+        obs, _, _, _, info = env.step(away)
+    assert env.data.qpos[idx[0]] - env.data.qpos[idx[1]] > reset_width + 0.02  # open wider than at reset
+    home = by_name(["home"])[0]
+    assert home.can_start(obs, info)
+    r = run_option(env, home, obs, info)
+    assert r.reason is Reason.SUCCESS
+    assert abs(float(env.data.qpos[idx[0]] - env.data.qpos[idx[1]]) - reset_width) < 0.004
+    assert abs(float(np.ravel(env.robosuite.robots[0].gripper["right"].current_action)[0])) < 0.1
+
+
 # ------------------------------------------------------------------ PPO over (option, object) on a fake env
 class FakeSortEnv(gym.Env):
     """Two objects, a and b; each episode one of them (random, shown in the observation) lies on the other, so
