@@ -66,6 +66,12 @@ class OptionEnv(Protocol):
     def object_pose(self, name: str) -> np.ndarray:
         """(7,) an object's position (m) and quaternion (x, y, z, w)."""
 
+    def gripper_command(self) -> float:
+        """robosuite's integrated gripper command: 0 where reset leaves it, +1 fully open, -1 fully closed."""
+
+    def reset_finger_width(self) -> float:
+        """The distance (m) between the two finger joints where reset leaves them."""
+
     def object_held(self) -> bool:
         """robosuite's grasp check on the selected object."""
 
