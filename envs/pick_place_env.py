@@ -304,6 +304,10 @@ class PickPlaceEnv(gym.Env):
         """(N,) the world z of each object's z axis (the cosine of its tilt; 1 upright), in `self.objects` order."""
         return np.array([self.data.xmat[self._object_body(self.object_index(o))][8] for o in self.objects])
 
+    def objects_standing(self) -> np.ndarray:
+        """(N,) bool, in `self.objects` order: each object within TOPPLE_DEG of upright (not "toppled", `object_state`)."""
+        return self.object_ups() >= np.cos(np.radians(TOPPLE_DEG))
+
     def object_pose(self, name: str) -> np.ndarray:
         """(7,) object `name`'s body position (m) and orientation quaternion (x, y, z, w)."""
         b = self._object_body(self.object_index(name))
@@ -534,7 +538,8 @@ class PickPlaceEnv(gym.Env):
         if self.tilt_weight > 0:
             ups = self.object_ups()
             if held:  # the object in the hand turns with it: not a knock-over
-                ups[self.objects.index(self.object_name)] = self._up_start[self.objects.index(self.object_name)]
+                k = self.objects.index(self.object_name)
+                ups[k] = self._up_start[k]
             terms["r_tilt"] = tilt_term(self._up_start, ups, self.tilt_weight)
         info["reward_terms"] = terms
         info["dist_to_goal"] = float(np.linalg.norm(d))

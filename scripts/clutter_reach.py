@@ -28,33 +28,24 @@ class _Session:
 
     def __init__(self, pool_path: str, home: str, away: str) -> None:
         import envs
-        from envs.start_pool import StartPool
+        from envs.start_pool import PooledStart
         from hrl.train.checkpoint import load_policy
         from options.policies import ByStartPose
 
-        self.pool = StartPool.load(pool_path)
-        self.i = 0
-        self.env = envs.make("sort_reach", start_state=self._restore)
+        self.starts = PooledStart(pool_path)
+        self.env = envs.make("sort_reach", start_state=self.starts)
         self.policy = ByStartPose(load_policy(home, "reach"), load_policy(away, "reach"))
 
-    def _restore(self, env) -> bool:
-        p = self.pool
-        env.load_start(p.states[self.i], env.SCENE_OBJECTS[int(p.objects[self.i])], p.gripper[self.i])
-        return True
-
     def __call__(self, i: int) -> dict:
-        from envs.pick_place_env import TOPPLE_DEG
-
-        base, c = self.env.unwrapped, np.cos(np.radians(TOPPLE_DEG))
-        self.i = i
+        base = self.env.unwrapped
+        self.starts.pin(i)
         obs, info = self.env.reset(seed=i)
         self.policy.bind(base)
-        up0, done, n, term = base.object_ups(), False, 0, False
+        stood, done, n, term = base.objects_standing(), False, 0, False
         while not done:
             obs, _, term, trunc, info = self.env.step(self.policy(obs))
             n, done = n + 1, term or trunc
-        up1 = base.object_ups()
-        fell = [base.objects[k] for k in range(len(up0)) if up0[k] >= c and up1[k] < c]
+        fell = [o for o, s0, s1 in zip(base.objects, stood, base.objects_standing()) if s0 and not s1]
         return {"i": i, "object": info["object"], "from_home": self.policy.active is self.policy.home,
                 "eq20": bool(term), "steps": n, "knocked": fell}
 

@@ -9,7 +9,6 @@ from typing import Any, Callable, Optional
 
 import numpy as np
 
-from envs.pick_place_env import TOPPLE_DEG
 from hrl.progress import progress
 from hrl.train import checkpoint as ckpt
 from hrl.train.config import TrainConfig
@@ -73,7 +72,7 @@ def eval_episode(env: Any, option: str, policy: Callable[[np.ndarray], np.ndarra
     from options.runner import OptionResult
 
     obs, info = env.reset(seed=reset_seed)
-    stood = env.unwrapped.object_ups() >= np.cos(np.radians(TOPPLE_DEG))
+    stood = env.unwrapped.objects_standing()
     bind = getattr(policy, "bind", None)
     if bind is not None:  # scripted controllers read the sim of the episode they act in
         bind(env.unwrapped)
@@ -95,7 +94,7 @@ def eval_episode(env: Any, option: str, policy: Callable[[np.ndarray], np.ndarra
             reason = Reason.SUCCESS if terminated else Reason.TIMEOUT
             log.on_option("end", OptionResult(option, reason, n, ret, obs, info, terminated, truncated), n)
             log.close({"success": bool(terminated), "steps": n, "return": ret})
-    fell = stood & (env.unwrapped.object_ups() < np.cos(np.radians(TOPPLE_DEG)))
+    fell = stood & ~env.unwrapped.objects_standing()
     if info["object_held"]:
         fell[env.unwrapped.objects.index(str(info["object"]))] = False
     placed = option == "place" and terminated and not lost and release_outside_episode(env.unwrapped)
