@@ -37,6 +37,16 @@ def _stepper(env: Any, rng: np.random.Generator, full: bool) -> Callable[[], Non
     return step
 
 
+def _random_buffer(rng: np.random.Generator) -> Any:
+    """A replay buffer of 5,000 random transitions (Eq. 9 observations, Eq. 10 actions), to time SAC updates on."""
+    from hrl.sac import ReplayBuffer
+
+    buf = ReplayBuffer(52, 8, 10_000)
+    x = rng.normal(size=(5000, 52)).astype(np.float32)
+    buf.add_batch(x, rng.uniform(-1, 1, (5000, 8)), rng.normal(size=5000), x, np.zeros(5000), np.zeros(5000))
+    return buf
+
+
 def bench_sim(steps: int = 1500, vec_sizes: tuple[int, ...] = (1, 2, 4), seed: int = 0) -> dict[str, Any]:
     """Control steps/s of: robosuite (reference), our env, the physics limit, and vector envs."""
     import envs
@@ -129,7 +139,7 @@ def bench_train(steps: int = 3000, seed: int = 0, variants: tuple[str, ...] = tu
     import tempfile
 
     import envs
-    from hrl.sac import ReplayBuffer, SACAgent, SACConfig
+    from hrl.sac import SACAgent, SACConfig
     from hrl.train.config import TrainConfig
     from hrl.train.sac_trainer import Trainer
 
@@ -145,9 +155,7 @@ def bench_train(steps: int = 3000, seed: int = 0, variants: tuple[str, ...] = tu
     ours = _rate(_stepper(fast, rng, full=True), 1500)
     sac = SACConfig(torch_threads=1, learning_starts=1000)
     agent = SACAgent(52, 8, sac)
-    buf = ReplayBuffer(52, 8, 10_000)
-    x = rng.normal(size=(5000, 52)).astype(np.float32)
-    buf.add_batch(x, rng.uniform(-1, 1, (5000, 8)), rng.normal(size=5000), x, np.zeros(5000), np.zeros(5000))
+    buf = _random_buffer(rng)
     ups = _rate(lambda: agent.update(buf.sample(sac.batch_size, rng)), 200)
     e2e: dict[str, float] = {}
     steady: dict[str, float] = {}
@@ -248,15 +256,13 @@ def bench_update(updates: int = 200, seed: int = 0, threads: tuple[int, ...] = (
     from torch.utils.flop_counter import FlopCounterMode
 
     from hrl import recipes
-    from hrl.sac import ReplayBuffer, SACAgent, SACConfig
+    from hrl.sac import SACAgent, SACConfig
 
     if updates < 1:
         raise UserError("--steps (updates per measurement) must be at least 1")
     rng = np.random.default_rng(seed)
     sac_d = {k: v for k, v in recipes.load("reach").sac.items() if k != "torch_threads"}
-    buf = ReplayBuffer(52, 8, 10_000)
-    x = rng.normal(size=(5000, 52)).astype(np.float32)
-    buf.add_batch(x, rng.uniform(-1, 1, (5000, 8)), rng.normal(size=5000), x, np.zeros(5000), np.zeros(5000))
+    buf = _random_buffer(rng)
     before = torch.get_num_threads()
     out: dict[str, Any] = {"batch_size": sac_d.get("batch_size"), "recipe": "reach", "per_threads": {}}
     try:
