@@ -348,11 +348,14 @@ class PickPlaceEnv(gym.Env):
         beside the walls of `grasp_bin_xy`; with `full_turn_yaw`, the one of it and its half turn that
         `envs.objects.directed_yaw` picks, with `turn_reference` and `wrist_feasible_yaw` for the
         hand's pose at the episode's start: from home that is the home reference)."""
-        g = self._object_grasp_yaw()
-        if not self.full_turn_yaw:
-            return g
-        return objs.wrist_feasible_yaw(objs.directed_yaw(g, objs.turn_reference(self._start_yaw)),
-                                       self._start_yaw, self._start_q7)
+        return self.directed_grasp_yaw() if self.full_turn_yaw else self._object_grasp_yaw()
+
+    def directed_grasp_yaw(self) -> float:
+        """The grasp yaw (rad) of `grasp_yaw` with `full_turn_yaw`, whatever this env's yaw shape: the one of
+        `envs.objects.grasp_yaw` and its half turn that `envs.objects.directed_yaw` picks for the hand's pose at the
+        reach's start (`turn_reference`, `wrist_feasible_yaw`). The shipped reach was trained towards it."""
+        yaw = objs.directed_yaw(self._object_grasp_yaw(), objs.turn_reference(self._start_yaw))
+        return objs.wrist_feasible_yaw(yaw, self._start_yaw, self._start_q7)
 
     def grasp_yaw_error(self) -> float:
         """Signed yaw error (rad) of the fingers' closing axis from `grasp_yaw`: in [-pi/2, pi/2), or

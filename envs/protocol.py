@@ -90,6 +90,9 @@ class OptionEnv(Protocol):
     def grasp_yaw(self) -> float:
         """The world yaw (rad) the fingers' closing axis should have for the grasp."""
 
+    def directed_grasp_yaw(self) -> float:
+        """The grasp yaw (rad) the shipped reach was trained towards: the directed one of it and its half turn."""
+
     def observe(self) -> np.ndarray:
         """The Eq. 9 observation (52,) of the current state, without stepping."""
 

@@ -11,7 +11,7 @@ from envs.scripted import grasp_action
 from envs.start_states import CLOSED_WIDTH, GRASP_STEPS
 from envs.tasks import HOLD_GRIPPER
 from options.base import Option, Reason
-from options.policies import CarryOver, Policy, ScriptedRetreat
+from options.policies import CarryOver, Policy, ScriptedRetreat, WideTurn
 from options.predicates import place_done, reach_done
 
 _P_PLACE = OBS_LAYOUT["p_place"]
@@ -49,12 +49,28 @@ class ReachOption(_PolicyOption):
 
     name = "reach"
 
+    _wide: Optional[WideTurn] = None
+
     def can_start(self, obs: np.ndarray, info: Mapping[str, Any]) -> bool:
         # Among several objects (info from a multi-object task): not towards an object already in its
         # bin, nor with another object in the hand.
         if info.get("multi_object", False) and info.get("object_placed", False):
             return False
         return not info.get("any_held", False) and not reach_done(obs[P_EE], obs[P_PICK])
+
+    def start(self, env: Any) -> None:
+        """Bind the policy; in a task with `wide_turn` among several objects, behind the scripted reach for wide turns
+        (`options.policies.WideTurn`)."""
+        super().start(env)
+        task = getattr(env, "task", None)
+        turn = getattr(task, "wide_turn", None)
+        self._wide = None
+        if turn is not None and task.multi_object:
+            self._wide = WideTurn(self.policy, turn)
+            self._wide.bind(env)
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        return np.asarray((self._wide or self.policy)(obs), dtype=np.float32)
 
     def termination(self, obs: np.ndarray, info: Mapping[str, Any]) -> Optional[Reason]:
         return Reason.SUCCESS if reach_done(obs[P_EE], obs[P_PICK]) else None  # Eq. 20

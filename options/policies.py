@@ -6,7 +6,8 @@ from typing import Any, Callable, Optional, Protocol
 
 import numpy as np
 
-from envs.scripted import GRASP_ACTION, OPEN, Transfer, pd_action
+from envs.objects import GRASP
+from envs.scripted import GRASP_ACTION, OPEN, Transfer, pd_action, yaw_error
 from envs.start_states import scripted_reach_action
 
 Policy = Callable[[np.ndarray], np.ndarray]
@@ -43,6 +44,48 @@ class ByStartPose:
         q = env.data.qpos[env.refs.qpos_idx]
         q_home = np.asarray(env.robosuite.robots[0].init_qpos)
         self.active = self.home if np.abs(q - q_home).max() < HOME_JOINT_TOLERANCE else self.away
+        bind = getattr(self.active, "bind", None)
+        if bind is not None:
+            bind(env)
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        return self.active(obs)
+
+
+#: A reach whose hand must turn more than this (rad) to its grasp yaw runs scripted (`WideTurn`).
+WIDE_TURN: float = np.radians(60.0)
+
+
+class WideTurn:
+    """A reach policy in two parts, chosen when the option starts: the scripted reach (`ScriptedReach`) where the
+    object's own yaw sets its grasp yaw and the hand must turn more than `min_turn` to it
+    (`PickPlaceEnv.directed_grasp_yaw`; `wide`), `policy` elsewhere.
+
+    Near a quarter turn the trained reach's goal, the directed yaw, flips between turning clockwise and
+    counter-clockwise, and the policy learnt something in between: among the other objects it turned part of the
+    way and came down on a cereal box lying across the bin with its fingers across it, pushing it over
+    (docs/SORT.md, "Wide turns"). Turning in place first and then handing over to `policy` did not work: from a
+    turned hand it stopped short of P_pick.
+    """
+
+    def __init__(self, policy: Policy, min_turn: float = WIDE_TURN) -> None:
+        self.policy, self.min_turn = policy, min_turn
+        self.scripted = ScriptedReach()
+        self.active: Policy = policy
+
+    def turn(self, env: Any) -> float:
+        """The turn (rad, signed) from the hand's yaw now to its grasp yaw."""
+        return yaw_error(env.data.site_xmat[env.refs.site_id], float(env.directed_grasp_yaw()), full_turn=True)
+
+    def wide(self, env: Any) -> bool:
+        """Whether this reach runs scripted: the selected object's grasp yaw follows its own yaw (`envs.objects.GRASP`,
+        the cereal's narrow side), and the hand must turn more than `min_turn` to it. Where the grasp yaw is set by the
+        bin's walls (milk, bread, can) it is one of two yaws, both reached in every training episode, and the policy
+        reaches them."""
+        return GRASP[env.object_name].close_axis_yaw is not None and abs(self.turn(env)) > self.min_turn
+
+    def bind(self, env: Any) -> None:
+        self.active = self.scripted if self.wide(env) else self.policy
         bind = getattr(self.active, "bind", None)
         if bind is not None:
             bind(env)

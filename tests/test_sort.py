@@ -507,3 +507,54 @@ def test_place_carries_the_held_box_over_the_others(sort_env):
     assert eq21 and tilt < 5.0
     _, tilt = _carry_cereal(sort_env, carry=False)
     assert tilt > 45.0
+
+
+def _reach_cereal(env, wide_turn) -> tuple[bool, float, bool]:
+    """Validation seed 1069: the cereal's grasp yaw is a quarter turn (87 degrees) from the hand's at home. The shipped
+    reach runs from home towards it, with `wide_turn` as the task's. Returns (Eq. 20 met, the cereal's tilt at the end
+    in degrees from MuJoCo's body orientation, whether the scripted reach ran)."""
+    import dataclasses
+
+    from hrl.defaults import SHIPPED
+    from hrl.train.checkpoint import load_policy
+    from options.builtin import ReachOption
+    from options.runner import run_option
+
+    task = env.task
+    env.reset(seed=1069)
+    reach = ReachOption(policy=load_policy(SHIPPED["reach"], "reach"))
+    try:
+        env.task = dataclasses.replace(task, wide_turn=wide_turn)
+        env.select("cereal")
+        r = run_option(env, reach, env.last_obs, env.last_info)
+    finally:
+        env.task = task
+    rs = env.robosuite
+    zz = env.data.xmat[rs.obj_body_id[rs.objects[env.object_index("cereal")].name]].reshape(3, 3)[2, 2]
+    scripted = reach._wide is not None and reach._wide.active is reach._wide.scripted
+    return bool(r.info["reach_eq20"]), float(np.degrees(np.arccos(np.clip(zz, -1.0, 1.0)))), scripted
+
+
+def test_reach_runs_scripted_where_the_cereal_needs_a_quarter_turn(sort_env):
+    """sort's reach (`Task.wide_turn`): towards a cereal box a quarter turn from the hand, the scripted reach meets
+    Eq. 20 with the box upright; the trained reach alone comes down on it with the fingers across and pushes it over."""
+    from envs.tasks.pick_place import SORT_WIDE_TURN
+
+    assert sort_env.task.wide_turn == SORT_WIDE_TURN
+    eq20, tilt, scripted = _reach_cereal(sort_env, SORT_WIDE_TURN)
+    assert scripted and eq20 and tilt < 5.0
+    _, tilt, scripted = _reach_cereal(sort_env, None)
+    assert not scripted and tilt > 45.0
+
+
+def test_wide_turn_leaves_the_wall_set_grasp_yaws_to_the_policy(sort_env):
+    """The milk, bread and can take one of the two wall-set grasp yaws, a quarter turn from home or none, which the
+    policy reaches in training: `WideTurn.wide` is false for them even at a quarter turn, true for the cereal."""
+    from options.policies import WIDE_TURN, WideTurn
+
+    wide = WideTurn(policy=lambda obs: obs, min_turn=WIDE_TURN)
+    sort_env.reset(seed=1004)
+    sort_env.select("milk")
+    assert abs(abs(np.degrees(wide.turn(sort_env))) - 90.0) < 2.0 and not wide.wide(sort_env)
+    sort_env.select("cereal")
+    assert abs(np.degrees(wide.turn(sort_env))) > 60.0 and wide.wide(sort_env)

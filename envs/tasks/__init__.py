@@ -114,6 +114,7 @@ class Task:
             added with `register_scene` ("lift": `envs.lift.LiftEnv`).
         success_text: what `success` means, for the tables' legend.
         carry_clearance: among several objects, the carry over the others (m; see the field).
+        wide_turn: among several objects, the turn past which reach runs scripted (rad; see the field).
         shipped: the trained option policies `hrl run --task` uses by default, as option -> file in hrl/assets (None
             for an option: its scripted controller); None: the PickPlace family's (`hrl.defaults.SHIPPED`).
     """
@@ -140,6 +141,9 @@ class Task:
     """m: among several objects, place first carries the held object over the others with its lowest point this far
     above the highest of them (`PickPlaceEnv.carry_height`), then its policy takes over above P_place; None: the
     policy carries as it was trained (alone in the scene)."""
+    wide_turn: Optional[float] = None
+    """rad: among several objects, a reach whose hand must turn more than this to its grasp yaw runs the scripted reach
+    instead of its policy (`options.policies.WideTurn`); None: the policy reaches whatever the turn."""
 
     def __post_init__(self) -> None:
         if self.start not in STARTS:

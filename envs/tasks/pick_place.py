@@ -3,6 +3,7 @@ trained options' tasks `reach` and `place`, and the sorts (every object of the t
 
 from __future__ import annotations
 
+import math
 from typing import Optional
 
 from envs.tasks import (ALL_OBJECTS, HOLD_GRIPPER, PICK_PLACE_HORIZON, SORT_STEPS_PER_OBJECT, HORIZON, Task, all_placed,
@@ -18,6 +19,9 @@ SORT_ORDER: tuple[str, ...] = ("cereal", "milk", "can", "bread")
 #: m: in the sorts, place carries the held object over the others with this much room (`Task.carry_clearance`);
 #: chosen on validation seeds 1000-1039 (docs/SORT.md).
 SORT_CARRY_CLEARANCE: float = 0.03
+#: rad: in the sorts, a reach that must turn the hand more than this to its grasp yaw runs scripted
+#: (`Task.wide_turn`); chosen on validation seeds 1000-1099 (docs/SORT.md, "Wide turns").
+SORT_WIDE_TURN: float = math.radians(60.0)
 
 
 def sort_task(objects: tuple[str, ...] = ALL_OBJECTS) -> Task:
@@ -28,7 +32,7 @@ def sort_task(objects: tuple[str, ...] = ALL_OBJECTS) -> Task:
         termination=lambda env, info: bool(info["all_placed"]), success=all_placed,
         horizon=SORT_STEPS_PER_OBJECT * len(objects), options=("home", "reach", "grasp", "place", "release"),
         manager_options=("pick_place",), order=tuple(o for o in SORT_ORDER if o in objects),
-        carry_clearance=SORT_CARRY_CLEARANCE,
+        carry_clearance=SORT_CARRY_CLEARANCE, wide_turn=SORT_WIDE_TURN,
         description=f"sort {', '.join(objects)} from the left bin each into its quarter of the right bin")
 
 
