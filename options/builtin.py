@@ -22,11 +22,18 @@ class NoPolicyError(RuntimeError):
 
 
 class _PolicyOption(Option):
-    """An option that runs a policy: a trained network (obs -> action) or a scripted controller."""
+    """An option that runs a policy: a trained network (obs -> action) or a scripted controller. Among several
+    objects (a multi-object task) a subclass may put a scripted part in front of it (`among_others`)."""
+
+    _front: Optional[Policy] = None
 
     def __init__(self, policy: Optional[Policy] = None, budget: int = 300) -> None:
         self.policy = policy
         self.budget = budget
+
+    def among_others(self, task: Any) -> Optional[Policy]:
+        """The policy to run in front of `self.policy` in a multi-object `task`, or None to run it alone."""
+        return None
 
     def start(self, env: Any) -> None:
         if self.policy is None:
@@ -34,12 +41,19 @@ class _PolicyOption(Option):
                 f"the {self.name} option has no policy: train one with `hrl train-option {self.name}` and "
                 f"pass its checkpoint, or pass policy=Scripted{self.name.capitalize()}() for the scripted fallback"
             )
-        bind = getattr(self.policy, "bind", None)
-        if bind is not None:
-            bind(env)
+        task = getattr(env, "task", None)
+        self._front = self.among_others(task) if getattr(task, "multi_object", False) else None
+        for part in (self.policy, self._front):  # the front part may hand over to the policy: both bound
+            bind = getattr(part, "bind", None)
+            if bind is not None:
+                bind(env)
+
+    def runs(self) -> Policy:
+        """The policy this start runs: the front part where there is one, else `self.policy`."""
+        return self._front or self.policy
 
     def act(self, obs: np.ndarray) -> np.ndarray:
-        return np.asarray(self.policy(obs), dtype=np.float32)
+        return np.asarray(self.runs()(obs), dtype=np.float32)
 
 
 class ReachOption(_PolicyOption):
@@ -49,8 +63,6 @@ class ReachOption(_PolicyOption):
 
     name = "reach"
 
-    _wide: Optional[WideTurn] = None
-
     def can_start(self, obs: np.ndarray, info: Mapping[str, Any]) -> bool:
         # Among several objects (info from a multi-object task): not towards an object already in its
         # bin, nor with another object in the hand.
@@ -58,19 +70,10 @@ class ReachOption(_PolicyOption):
             return False
         return not info.get("any_held", False) and not reach_done(obs[P_EE], obs[P_PICK])
 
-    def start(self, env: Any) -> None:
-        """Bind the policy; in a task with `wide_turn` among several objects, behind the scripted reach for wide turns
-        (`options.policies.WideTurn`)."""
-        super().start(env)
-        task = getattr(env, "task", None)
+    def among_others(self, task: Any) -> Optional[Policy]:
+        """In a task with `wide_turn`: the scripted reach for wide turns in front (`options.policies.WideTurn`)."""
         turn = getattr(task, "wide_turn", None)
-        self._wide = None
-        if turn is not None and task.multi_object:
-            self._wide = WideTurn(self.policy, turn)
-            self._wide.bind(env)
-
-    def act(self, obs: np.ndarray) -> np.ndarray:
-        return np.asarray((self._wide or self.policy)(obs), dtype=np.float32)
+        return None if turn is None else WideTurn(self.policy, turn)
 
     def termination(self, obs: np.ndarray, info: Mapping[str, Any]) -> Optional[Reason]:
         return Reason.SUCCESS if reach_done(obs[P_EE], obs[P_PICK]) else None  # Eq. 20
@@ -83,26 +86,18 @@ class PlaceOption(_PolicyOption):
 
     name = "place"
 
-    _carry: Optional[CarryOver] = None
-
     def can_start(self, obs: np.ndarray, info: Mapping[str, Any]) -> bool:
         return bool(info.get("object_held", False)) and not place_done(obs[P_EE], obs[_P_PLACE])
 
-    def start(self, env: Any) -> None:
-        """Bind the policy; in a task with `carry_clearance` among several objects, behind the scripted carry over
-        the others (`options.policies.CarryOver`)."""
-        super().start(env)
-        task = getattr(env, "task", None)
+    def among_others(self, task: Any) -> Optional[Policy]:
+        """In a task with `carry_clearance`: the scripted carry over the others in front (`options.policies.CarryOver`)."""
         clearance = getattr(task, "carry_clearance", None)
-        self._carry = None
-        if clearance is not None and task.multi_object:
-            self._carry = CarryOver(self.policy, clearance)
-            self._carry.bind(env)
+        return None if clearance is None else CarryOver(self.policy, clearance)
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         """The policy's action with the gripper held closed (`envs.tasks.HOLD_GRIPPER`, as the place task trains
         it): the object leaves the hand only when release opens it."""
-        a = np.array((self._carry or self.policy)(obs), dtype=np.float32)
+        a = np.array(self.runs()(obs), dtype=np.float32)
         a[7] = HOLD_GRIPPER
         return a
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import dataclasses
 from typing import Any, Mapping, Optional
 
 import gymnasium as gym
@@ -468,33 +470,43 @@ def test_the_compound_options_parts_are_in_the_mcap_timeline(sort_env, tmp_path)
 
 
 
+@contextlib.contextmanager
+def _task_changed(env, **changes):
+    """`env.task` with `changes` (dataclass fields) while the block runs, then the task it had."""
+    task = env.task
+    env.task = dataclasses.replace(task, **changes)
+    try:
+        yield
+    finally:
+        env.task = task
+
+
+def _tilt(env, name: str) -> float:
+    """Object `name`'s tilt from upright (degrees), from MuJoCo's body orientation."""
+    rs = env.robosuite
+    zz = env.data.xmat[rs.obj_body_id[rs.objects[env.object_index(name)].name]].reshape(3, 3)[2, 2]
+    return float(np.degrees(np.arccos(np.clip(zz, -1.0, 1.0))))
+
+
 def _carry_cereal(env, carry: bool) -> tuple[bool, float]:
     """Validation seed 1002: the milk stands between the cereal and the right bin. The scripted reach and grasp take
     the cereal, then the shipped place runs with or without the carry over the others. Returns (Eq. 21 met, the
     milk's tilt at the end in degrees, from MuJoCo's body orientation). (A contact test would miss the blow: the
     contact list is read once per control step, after 25 physics steps.)"""
-    import dataclasses
-
     from envs.start_states import scripted_reach_grasp
     from hrl.defaults import SHIPPED
     from hrl.train.checkpoint import load_policy
     from options.builtin import PlaceOption
     from options.runner import run_option
 
-    task = env.task
     env.reset(seed=1002)
     env.select("cereal")
     assert scripted_reach_grasp(env)
     place = PlaceOption(policy=load_policy(SHIPPED["place"], "place"))
-    try:
-        env.task = task if carry else dataclasses.replace(task, carry_clearance=None)
+    with _task_changed(env, **({} if carry else {"carry_clearance": None})):
         env.select("cereal")
         r = run_option(env, place, env.last_obs, env.last_info)
-    finally:
-        env.task = task
-    rs = env.robosuite
-    zz = env.data.xmat[rs.obj_body_id[rs.objects[env.object_index("milk")].name]].reshape(3, 3)[2, 2]
-    return bool(r.info["place_eq21"]), float(np.degrees(np.arccos(np.clip(zz, -1.0, 1.0))))
+    return bool(r.info["place_eq21"]), _tilt(env, "milk")
 
 
 def test_place_carries_the_held_box_over_the_others(sort_env):
@@ -513,26 +525,18 @@ def _reach_cereal(env, wide_turn) -> tuple[bool, float, bool]:
     """Validation seed 1069: the cereal's grasp yaw is a quarter turn (87 degrees) from the hand's at home. The shipped
     reach runs from home towards it, with `wide_turn` as the task's. Returns (Eq. 20 met, the cereal's tilt at the end
     in degrees from MuJoCo's body orientation, whether the scripted reach ran)."""
-    import dataclasses
-
     from hrl.defaults import SHIPPED
     from hrl.train.checkpoint import load_policy
     from options.builtin import ReachOption
     from options.runner import run_option
 
-    task = env.task
     env.reset(seed=1069)
     reach = ReachOption(policy=load_policy(SHIPPED["reach"], "reach"))
-    try:
-        env.task = dataclasses.replace(task, wide_turn=wide_turn)
+    with _task_changed(env, wide_turn=wide_turn):
         env.select("cereal")
         r = run_option(env, reach, env.last_obs, env.last_info)
-    finally:
-        env.task = task
-    rs = env.robosuite
-    zz = env.data.xmat[rs.obj_body_id[rs.objects[env.object_index("cereal")].name]].reshape(3, 3)[2, 2]
-    scripted = reach._wide is not None and reach._wide.active is reach._wide.scripted
-    return bool(r.info["reach_eq20"]), float(np.degrees(np.arccos(np.clip(zz, -1.0, 1.0)))), scripted
+    wide = reach._front
+    return bool(r.info["reach_eq20"]), _tilt(env, "cereal"), wide is not None and wide.active is wide.scripted
 
 
 def test_reach_runs_scripted_where_the_cereal_needs_a_quarter_turn(sort_env):
