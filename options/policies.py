@@ -52,9 +52,6 @@ class ByStartPose:
         return self.active(obs)
 
 
-#: A reach whose hand must turn more than this (rad) to its grasp yaw runs scripted (`WideTurn`).
-WIDE_TURN: float = np.radians(60.0)
-
 
 class WideTurn:
     """A reach policy in two parts, chosen when the option starts: the scripted reach (`ScriptedReach`) where the
@@ -68,7 +65,8 @@ class WideTurn:
     turned hand it stopped short of P_pick.
     """
 
-    def __init__(self, policy: Policy, min_turn: float = WIDE_TURN) -> None:
+    def __init__(self, policy: Policy, min_turn: float) -> None:
+        """`min_turn` (rad): the task's `wide_turn` (`envs.tasks.Task`)."""
         self.policy, self.min_turn = policy, min_turn
         self.scripted = ScriptedReach()
         self.active: Policy = policy

@@ -554,9 +554,10 @@ def test_reach_runs_scripted_where_the_cereal_needs_a_quarter_turn(sort_env):
 def test_wide_turn_leaves_the_wall_set_grasp_yaws_to_the_policy(sort_env):
     """The milk, bread and can take one of the two wall-set grasp yaws, a quarter turn from home or none, which the
     policy reaches in training: `WideTurn.wide` is false for them even at a quarter turn, true for the cereal."""
-    from options.policies import WIDE_TURN, WideTurn
+    from envs.tasks.pick_place import SORT_WIDE_TURN
+    from options.policies import WideTurn
 
-    wide = WideTurn(policy=lambda obs: obs, min_turn=WIDE_TURN)
+    wide = WideTurn(policy=lambda obs: obs, min_turn=SORT_WIDE_TURN)
     sort_env.reset(seed=1004)
     sort_env.select("milk")
     assert abs(abs(np.degrees(wide.turn(sort_env))) - 90.0) < 2.0 and not wide.wide(sort_env)
