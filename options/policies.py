@@ -31,19 +31,17 @@ class Scripted(Protocol):
 HOME_JOINT_TOLERANCE: float = 0.25
 
 
-class ByStartPose:
-    """A reach policy in two parts, chosen when the option starts: `home` where the arm starts at its
-    home pose (every episode's first reach), `away` elsewhere (a re-reach after a drop or a failed
-    grasp, which the policy trained from home rarely completes; `hrl.train.producers.AfterDrop`)."""
+class ChosenAtStart:
+    """A policy in parts, one of them chosen when the option starts (`choose`) and run to the option's end."""
 
-    def __init__(self, home: Policy, away: Policy) -> None:
-        self.home, self.away = home, away
-        self.active: Policy = home
+    active: Policy
+
+    def choose(self, env: Any) -> Policy:
+        """The part to run from this start."""
+        raise NotImplementedError
 
     def bind(self, env: Any) -> None:
-        q = env.data.qpos[env.refs.qpos_idx]
-        q_home = np.asarray(env.robosuite.robots[0].init_qpos)
-        self.active = self.home if np.abs(q - q_home).max() < HOME_JOINT_TOLERANCE else self.away
+        self.active = self.choose(env)
         bind = getattr(self.active, "bind", None)
         if bind is not None:
             bind(env)
@@ -52,8 +50,22 @@ class ByStartPose:
         return self.active(obs)
 
 
+class ByStartPose(ChosenAtStart):
+    """A reach policy in two parts, chosen when the option starts: `home` where the arm starts at its
+    home pose (every episode's first reach), `away` elsewhere (a re-reach after a drop or a failed
+    grasp, which the policy trained from home rarely completes; `hrl.train.producers.AfterDrop`)."""
 
-class WideTurn:
+    def __init__(self, home: Policy, away: Policy) -> None:
+        self.home, self.away = home, away
+        self.active = home
+
+    def choose(self, env: Any) -> Policy:
+        q = env.data.qpos[env.refs.qpos_idx]
+        q_home = np.asarray(env.robosuite.robots[0].init_qpos)
+        return self.home if np.abs(q - q_home).max() < HOME_JOINT_TOLERANCE else self.away
+
+
+class WideTurn(ChosenAtStart):
     """A reach policy in two parts, chosen when the option starts: the scripted reach (`ScriptedReach`) where the
     object's own yaw sets its grasp yaw and the hand must turn more than `min_turn` to it
     (`PickPlaceEnv.directed_grasp_yaw`; `wide`), `policy` elsewhere.
@@ -69,7 +81,7 @@ class WideTurn:
         """`min_turn` (rad): the task's `wide_turn` (`envs.tasks.Task`)."""
         self.policy, self.min_turn = policy, min_turn
         self.scripted = ScriptedReach()
-        self.active: Policy = policy
+        self.active = policy
 
     def turn(self, env: Any) -> float:
         """The turn (rad, signed) from the hand's yaw now to its grasp yaw."""
@@ -78,18 +90,13 @@ class WideTurn:
     def wide(self, env: Any) -> bool:
         """Whether this reach runs scripted: the selected object's grasp yaw follows its own yaw (`envs.objects.GRASP`,
         the cereal's narrow side), and the hand must turn more than `min_turn` to it. Where the grasp yaw is set by the
-        bin's walls (milk, bread, can) it is one of two yaws, both reached in every training episode, and the policy
-        reaches them."""
+        bin's walls (milk, bread, can: along the nearest wall, a quarter turn from home or none, or near a corner the
+        diagonal with the most clearance; `envs.objects.grasp_yaw`) stay with the policy: scripting them too did
+        worse on validation seeds (docs/SORT.md, "Wide turns")."""
         return GRASP[env.object_name].close_axis_yaw is not None and abs(self.turn(env)) > self.min_turn
 
-    def bind(self, env: Any) -> None:
-        self.active = self.scripted if self.wide(env) else self.policy
-        bind = getattr(self.active, "bind", None)
-        if bind is not None:
-            bind(env)
-
-    def __call__(self, obs: np.ndarray) -> np.ndarray:
-        return self.active(obs)
+    def choose(self, env: Any) -> Policy:
+        return self.scripted if self.wide(env) else self.policy
 
 
 class ScriptedReach:

@@ -528,6 +528,7 @@ def _reach_cereal(env, wide_turn) -> tuple[bool, float, bool]:
     from hrl.defaults import SHIPPED
     from hrl.train.checkpoint import load_policy
     from options.builtin import ReachOption
+    from options.policies import WideTurn
     from options.runner import run_option
 
     env.reset(seed=1069)
@@ -535,8 +536,8 @@ def _reach_cereal(env, wide_turn) -> tuple[bool, float, bool]:
     with _task_changed(env, wide_turn=wide_turn):
         env.select("cereal")
         r = run_option(env, reach, env.last_obs, env.last_info)
-    wide = reach._front
-    return bool(r.info["reach_eq20"]), _tilt(env, "cereal"), wide is not None and wide.active is wide.scripted
+    ran = reach.runs()
+    return bool(r.info["reach_eq20"]), _tilt(env, "cereal"), isinstance(ran, WideTurn) and ran.active is ran.scripted
 
 
 def test_reach_runs_scripted_where_the_cereal_needs_a_quarter_turn(sort_env):
@@ -552,8 +553,8 @@ def test_reach_runs_scripted_where_the_cereal_needs_a_quarter_turn(sort_env):
 
 
 def test_wide_turn_leaves_the_wall_set_grasp_yaws_to_the_policy(sort_env):
-    """The milk, bread and can take one of the two wall-set grasp yaws, a quarter turn from home or none, which the
-    policy reaches in training: `WideTurn.wide` is false for them even at a quarter turn, true for the cereal."""
+    """The milk, bread and can take a wall-set grasp yaw (on seed 1004 the milk's is a quarter turn from home), which
+    the policy reaches in training: `WideTurn.wide` is false for them even at a quarter turn, true for the cereal."""
     from envs.tasks.pick_place import SORT_WIDE_TURN
     from options.policies import WideTurn
 
