@@ -11,7 +11,7 @@ from envs.scripted import grasp_action
 from envs.start_states import CLOSED_WIDTH, GRASP_STEPS
 from envs.tasks import HOLD_GRIPPER
 from options.base import Option, Reason
-from options.policies import CarryOver, Policy, ScriptedRetreat, WideTurn
+from options.policies import CarryOver, DescentGuard, Policy, ScriptedRetreat, WideTurn
 from options.predicates import place_done, reach_done
 
 _P_PLACE = OBS_LAYOUT["p_place"]
@@ -71,9 +71,17 @@ class ReachOption(_PolicyOption):
         return not info.get("any_held", False) and not reach_done(obs[P_EE], obs[P_PICK])
 
     def among_others(self, task: Any) -> Optional[Policy]:
-        """In a task with `wide_turn`: the scripted reach for wide turns in front (`options.policies.WideTurn`)."""
+        """In a task with `wide_turn`: the scripted reach for wide turns in front (`options.policies.WideTurn`); with
+        `descent_guard`: the scripted reach finishing a descent that comes down off P_pick
+        (`options.policies.DescentGuard`), around the policy or the wide-turn choice."""
+        front: Optional[Policy] = None
         turn = getattr(task, "wide_turn", None)
-        return None if turn is None else WideTurn(self.policy, turn)
+        if turn is not None:
+            front = WideTurn(self.policy, turn)
+        limits = getattr(task, "descent_guard", None)
+        if limits is not None:
+            front = DescentGuard(front or self.policy, limits)
+        return front
 
     def termination(self, obs: np.ndarray, info: Mapping[str, Any]) -> Optional[Reason]:
         return Reason.SUCCESS if reach_done(obs[P_EE], obs[P_PICK]) else None  # Eq. 20

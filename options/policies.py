@@ -99,6 +99,47 @@ class WideTurn(ChosenAtStart):
         return self.scripted if self.wide(env) else self.policy
 
 
+class DescentGuard:
+    """Among several objects: `policy` reaches until its hand comes down near P_pick off it, and from there the
+    scripted reach (`ScriptedReach`) finishes: within `limits.height` above P_pick while more than `limits.lateral`
+    from it horizontally or more than `limits.yaw` from the grasp yaw (`envs.tasks.DescentLimits`, the task's
+    `descent_guard`). The hand stays with the scripted reach to the option's end (`handed`).
+
+    Among the other objects the trained reach often came down off P_pick: it pushed the object it reached for
+    against a wall or over, or stalled beside it, 1-3 cm off (docs/SORT.md, "A guarded descent"). The scripted reach
+    centres over P_pick before it descends (`envs.scripted.waypoint`).
+    """
+
+    def __init__(self, policy: Policy, limits: Any) -> None:
+        """`limits`: an `envs.tasks.DescentLimits` (height and lateral in m, yaw in rad)."""
+        self.policy, self.limits = policy, limits
+        self.scripted = ScriptedReach()
+        self.env: Any = None
+        self.handed = False
+
+    def bind(self, env: Any) -> None:
+        self.env, self.handed = env, False
+        for part in (self.policy, self.scripted):
+            bind = getattr(part, "bind", None)
+            if bind is not None:
+                bind(env)
+
+    def off_course(self, env: Any) -> bool:
+        """Whether the hand is within `limits.height` above P_pick and off it (laterally or in yaw) by more than the
+        limits allow."""
+        lim = self.limits
+        d = env.data.site_xpos[env.refs.site_id] - env.p_pick()
+        if d[2] >= lim.height:
+            return False
+        yaw = yaw_error(env.data.site_xmat[env.refs.site_id], float(env.directed_grasp_yaw()), full_turn=True)
+        return bool(np.hypot(d[0], d[1]) > lim.lateral or abs(yaw) > lim.yaw)
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        if not self.handed and self.off_course(self.env):
+            self.handed = True
+        return self.scripted(obs) if self.handed else self.policy(obs)
+
+
 class ScriptedReach:
     """The fallback reach policy: operational-space control to P_pick from above (`envs.scripted`)."""
 

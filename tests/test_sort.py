@@ -533,7 +533,7 @@ def _reach_cereal(env, wide_turn) -> tuple[bool, float, bool]:
 
     env.reset(seed=1069)
     reach = ReachOption(policy=load_policy(SHIPPED["reach"], "reach"))
-    with _task_changed(env, wide_turn=wide_turn):
+    with _task_changed(env, wide_turn=wide_turn, descent_guard=None):  # the wide turn alone
         env.select("cereal")
         r = run_option(env, reach, env.last_obs, env.last_info)
     ran = reach.runs()
@@ -564,3 +564,57 @@ def test_wide_turn_leaves_the_wall_set_grasp_yaws_to_the_policy(sort_env):
     assert abs(abs(np.degrees(wide.turn(sort_env))) - 90.0) < 2.0 and not wide.wide(sort_env)
     sort_env.select("cereal")
     assert abs(np.degrees(wide.turn(sort_env))) > 60.0 and wide.wide(sort_env)
+
+
+def _reach_milk_1081(env, guard: bool) -> tuple[bool, float, bool]:
+    """Validation seed 1081, the first reach from home, towards the milk among the other three: the shipped reach with
+    or without the task's descent guard. Returns (Eq. 20 met, the milk's tilt at the end in degrees from MuJoCo's body
+    orientation, whether the scripted reach took over)."""
+    from hrl.defaults import SHIPPED
+    from hrl.train.checkpoint import load_policy
+    from options.builtin import ReachOption
+    from options.runner import run_option
+
+    env.reset(seed=1081)
+    reach = ReachOption(policy=load_policy(SHIPPED["reach"], "reach"))
+    with _task_changed(env, **({} if guard else {"descent_guard": None})):
+        env.select("milk")
+        r = run_option(env, reach, env.last_obs, env.last_info)
+    return bool(r.info["reach_eq20"]), _tilt(env, "milk"), bool(getattr(reach.runs(), "handed", False))
+
+
+def test_descent_guard_finishes_a_reach_that_comes_down_off_the_milk(sort_env):
+    """sort's reach (`Task.descent_guard`): on validation seed 1081 the trained reach comes down beside the milk carton
+    and pushes it over (more than 45 degrees); guarded, the scripted reach takes over and meets Eq. 20 with the carton
+    upright."""
+    from envs.tasks.pick_place import SORT_DESCENT_GUARD
+
+    assert sort_env.task.descent_guard == SORT_DESCENT_GUARD
+    eq20, tilt, handed = _reach_milk_1081(sort_env, guard=True)
+    assert handed and eq20 and tilt < 5.0
+    eq20, tilt, handed = _reach_milk_1081(sort_env, guard=False)
+    assert not handed and not eq20 and tilt > 45.0
+
+
+def test_descent_guard_hands_over_only_near_p_pick_and_off_it():
+    """`DescentGuard.off_course` on hand poses set by hand: P_pick at the origin, grasp yaw 0, limits 6 cm, 1.5 cm and
+    20 degrees."""
+    import math
+    from types import SimpleNamespace
+
+    from envs.tasks import DescentLimits
+    from options.policies import DescentGuard
+
+    def env(x: float, y: float, z: float, yaw_deg: float) -> SimpleNamespace:
+        c, s = math.cos(math.radians(yaw_deg)), math.sin(math.radians(yaw_deg))
+        xmat = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])  # the closing axis (local x) at yaw_deg
+        return SimpleNamespace(data=SimpleNamespace(site_xpos=np.array([[x, y, z]]), site_xmat=xmat.reshape(1, 9)),
+                               refs=SimpleNamespace(site_id=0), p_pick=lambda: np.zeros(3),
+                               directed_grasp_yaw=lambda: 0.0)
+
+    guard = DescentGuard(policy=lambda obs: obs, limits=DescentLimits(0.06, 0.015, math.radians(20.0)))
+    assert guard.off_course(env(0.012, 0.012, 0.05, 0.0))  # 1.7 cm off, 5 cm above
+    assert not guard.off_course(env(0.010, 0.010, 0.05, 0.0))  # 1.41 cm off
+    assert not guard.off_course(env(0.05, 0.0, 0.07, 0.0))  # far off, but 7 cm above
+    assert guard.off_course(env(0.0, 0.0, 0.03, 25.0))  # centred, 25 degrees off the grasp yaw
+    assert not guard.off_course(env(0.0, 0.0, 0.03, -15.0))

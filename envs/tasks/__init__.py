@@ -90,6 +90,17 @@ def eq21(env: "PickPlaceEnv") -> bool:
 
 
 @dataclass(frozen=True)
+class DescentLimits:
+    """Where a reach among several objects hands over to the scripted reach (`Task.descent_guard`,
+    `options.policies.DescentGuard`): the hand has come within `height` (m) above P_pick while it is more than
+    `lateral` (m) from it horizontally or more than `yaw` (rad) from its grasp yaw."""
+
+    height: float
+    lateral: float
+    yaw: float
+
+
+@dataclass(frozen=True)
 class Task:
     """One task, as data.
 
@@ -115,6 +126,7 @@ class Task:
         success_text: what `success` means, for the tables' legend.
         carry_clearance: among several objects, the carry over the others (m; see the field).
         wide_turn: among several objects, the turn past which reach runs scripted (rad; see the field).
+        descent_guard: among several objects, where reach hands over to the scripted reach (see the field).
         shipped: the trained option policies `hrl run --task` uses by default, as option -> file in hrl/assets (None
             for an option: its scripted controller); None: the PickPlace family's (`hrl.defaults.SHIPPED`).
     """
@@ -144,6 +156,9 @@ class Task:
     wide_turn: Optional[float] = None
     """rad: among several objects, a reach whose hand must turn more than this to its grasp yaw runs the scripted reach
     instead of its policy (`options.policies.WideTurn`); None: the policy reaches whatever the turn."""
+    descent_guard: Optional[DescentLimits] = None
+    """Among several objects, a reach whose hand comes down near P_pick off it (`DescentLimits`) is finished by the
+    scripted reach (`options.policies.DescentGuard`); None: the policy reaches to the end."""
 
     def __post_init__(self) -> None:
         if self.start not in STARTS:

@@ -6,9 +6,9 @@ from __future__ import annotations
 import math
 from typing import Optional
 
-from envs.tasks import (ALL_OBJECTS, HOLD_GRIPPER, PICK_PLACE_HORIZON, SORT_STEPS_PER_OBJECT, HORIZON, Task, all_placed,
-                        eq20, eq21, goal_pick, goal_pick_then_place, goal_place, on_info, register_task,
-                        selected_placed)
+from envs.tasks import (ALL_OBJECTS, HOLD_GRIPPER, PICK_PLACE_HORIZON, SORT_STEPS_PER_OBJECT, HORIZON, DescentLimits,
+                        Task, all_placed, eq20, eq21, goal_pick, goal_pick_then_place, goal_place, on_info,
+                        register_task, selected_placed)
 
 #: The fixed manager's order in `sort`: the cereal first (the tallest box, the one most often knocked over by the
 #: hand reaching for a neighbour or carrying past it), then the milk; chosen on validation seeds 1000-1059
@@ -22,6 +22,10 @@ SORT_CARRY_CLEARANCE: float = 0.03
 #: rad: in the sorts, a reach that must turn the hand more than this to its grasp yaw runs scripted
 #: (`Task.wide_turn`); chosen on validation seeds 1000-1099 (docs/SORT.md, "Wide turns").
 SORT_WIDE_TURN: float = math.radians(60.0)
+#: In the sorts, a reach whose hand comes within 6 cm above P_pick while 1.5 cm or more off it horizontally, or 20
+#: degrees off its grasp yaw, is finished by the scripted reach (`Task.descent_guard`); Eq. 20 allows 1.22 cm. Chosen
+#: on validation starts (sort, seeds 3,100,000,000..) and episodes (seeds 1000-1199): docs/SORT.md, "A guarded descent".
+SORT_DESCENT_GUARD: DescentLimits = DescentLimits(height=0.06, lateral=0.015, yaw=math.radians(20.0))
 
 
 def sort_task(objects: tuple[str, ...] = ALL_OBJECTS) -> Task:
@@ -32,7 +36,7 @@ def sort_task(objects: tuple[str, ...] = ALL_OBJECTS) -> Task:
         termination=lambda env, info: bool(info["all_placed"]), success=all_placed,
         horizon=SORT_STEPS_PER_OBJECT * len(objects), options=("home", "reach", "grasp", "place", "release"),
         manager_options=("pick_place",), order=tuple(o for o in SORT_ORDER if o in objects),
-        carry_clearance=SORT_CARRY_CLEARANCE, wide_turn=SORT_WIDE_TURN,
+        carry_clearance=SORT_CARRY_CLEARANCE, wide_turn=SORT_WIDE_TURN, descent_guard=SORT_DESCENT_GUARD,
         description=f"sort {', '.join(objects)} from the left bin each into its quarter of the right bin")
 
 
