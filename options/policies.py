@@ -8,6 +8,7 @@ import numpy as np
 
 from envs.objects import GRASP
 from envs.scripted import GRASP_ACTION, OPEN, Transfer, pd_action, yaw_error
+from envs.tasks import DescentLimits
 from envs.start_states import scripted_reach_action
 
 Policy = Callable[[np.ndarray], np.ndarray]
@@ -29,6 +30,12 @@ class Scripted(Protocol):
 #: A reach that starts with every arm joint within this of its home angle (rad) starts from home
 #: (robosuite's start noise is 0.02 rad); after a drop the carry has moved the arm well beyond it.
 HOME_JOINT_TOLERANCE: float = 0.25
+
+
+def turn_to_grasp(env: Any) -> float:
+    """The turn (rad, signed, in [-pi, pi)) from the hand's yaw now to the grasp yaw the trained reach goes to
+    (`PickPlaceEnv.directed_grasp_yaw`)."""
+    return yaw_error(env.data.site_xmat[env.refs.site_id], float(env.directed_grasp_yaw()), full_turn=True)
 
 
 class ChosenAtStart:
@@ -84,8 +91,8 @@ class WideTurn(ChosenAtStart):
         self.active = policy
 
     def turn(self, env: Any) -> float:
-        """The turn (rad, signed) from the hand's yaw now to its grasp yaw."""
-        return yaw_error(env.data.site_xmat[env.refs.site_id], float(env.directed_grasp_yaw()), full_turn=True)
+        """The turn (rad, signed) from the hand's yaw now to its grasp yaw (`turn_to_grasp`)."""
+        return turn_to_grasp(env)
 
     def wide(self, env: Any) -> bool:
         """Whether this reach runs scripted: the selected object's grasp yaw follows its own yaw (`envs.objects.GRASP`,
@@ -110,8 +117,8 @@ class DescentGuard:
     centres over P_pick before it descends (`envs.scripted.waypoint`).
     """
 
-    def __init__(self, policy: Policy, limits: Any) -> None:
-        """`limits`: an `envs.tasks.DescentLimits` (height and lateral in m, yaw in rad)."""
+    def __init__(self, policy: Policy, limits: DescentLimits) -> None:
+        """`limits`: the task's `descent_guard` (height and lateral in m, yaw in rad)."""
         self.policy, self.limits = policy, limits
         self.scripted = ScriptedReach()
         self.env: Any = None
@@ -131,8 +138,7 @@ class DescentGuard:
         d = env.data.site_xpos[env.refs.site_id] - env.p_pick()
         if d[2] >= lim.height:
             return False
-        yaw = yaw_error(env.data.site_xmat[env.refs.site_id], float(env.directed_grasp_yaw()), full_turn=True)
-        return bool(np.hypot(d[0], d[1]) > lim.lateral or abs(yaw) > lim.yaw)
+        return bool(np.hypot(d[0], d[1]) > lim.lateral or abs(turn_to_grasp(env)) > lim.yaw)
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         if not self.handed and self.off_course(self.env):
