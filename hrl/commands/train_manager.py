@@ -65,7 +65,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="greedy validation evaluation every N iterations, kept as best.pt when it is the best so far "
                         "(Eval/placed in TensorBoard; 0: none; default: the task's recipe, 5 for pick_place, 10 for sort)")
     p.add_argument("--eval-episodes", type=int, default=None,
-                   help="episodes per evaluation (validation seeds; default: the task's recipe, 50 for pick_place, 30 for sort)")
+                   help="episodes per evaluation (validation seeds; default: the task's recipe, 50)")
     p.add_argument("--patience", type=int, default=None,
                    help="stop after this many evaluations without a new best (0: never; default: the task's recipe, "
                         "6 for pick_place, 3 for sort)")

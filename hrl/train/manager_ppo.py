@@ -40,6 +40,7 @@ from hrl.atomic import write_atomic, write_text_atomic
 from hrl.errors import CheckpointError, RunFolderError, UserError
 from hrl.seeds import VALIDATION
 from hrl.torch_io import describe_error
+from hrl.train.bounded_ppo import RSL_RL_MAX_LR, RSL_RL_MIN_LR, annealed_max_rate
 from hrl.managers.option_env import POLICY_KEY, ManagerEnv, ManagerEnvConfig, OptionVecEnv
 from options.base import Option
 from rsl_rl.runners import OnPolicyRunner
@@ -48,6 +49,8 @@ from hrl.managers.learned import CATEGORICAL, MASKED_MLP, latest_checkpoint, loa
 
 #: (copy index) -> (inner env, its options): builds one of the N copies.
 CopyFactory = Callable[[int], tuple[Any, Sequence[Option]]]
+#: rsl-rl's PPO with the adaptive rate kept inside [min_learning_rate, max_learning_rate].
+BOUNDED_PPO = "hrl.train.bounded_ppo:BoundedPPO"
 
 
 @dataclass(frozen=True)
@@ -86,6 +89,14 @@ class TrainManagerConfig:
     learning_rate: float = 1e-3
     schedule: str = "adaptive"
     desired_kl: float = 0.01
+    max_learning_rate: float = RSL_RL_MAX_LR
+    """Ceiling on the adaptive schedule's rate (`hrl.train.bounded_ppo`; rsl-rl's own: 1e-2)."""
+    min_learning_rate: float = RSL_RL_MIN_LR
+    """Floor on the rate (rsl-rl's own: 1e-5)."""
+    max_learning_rate_end: Optional[float] = None
+    """With `lr_anneal_iterations` > 0: the ceiling falls linearly from `max_learning_rate` to this by then."""
+    lr_anneal_iterations: int = 0
+    """Iterations (counted from the run's first, across resumes) over which the ceiling falls (0: it does not)."""
     entropy_coef: float = 0.01
     gamma: float = 0.99
     lam: float = 0.95
@@ -123,6 +134,10 @@ class TrainManagerConfig:
             raise UserError(f"num_steps_per_env must be at least 1, got {self.num_steps_per_env}")
         if self.eval_every < 0 or self.eval_episodes < 1 or self.patience < 0 or self.entropy_floor < 0:
             raise UserError("eval_every and patience must be >= 0, eval_episodes >= 1, entropy_floor >= 0")
+        if not 0 < self.min_learning_rate <= self.max_learning_rate or self.lr_anneal_iterations < 0 or (
+                self.max_learning_rate_end is not None and self.max_learning_rate_end < self.min_learning_rate):
+            raise UserError("need 0 < min_learning_rate <= max_learning_rate (and max_learning_rate_end) and "
+                             "lr_anneal_iterations >= 0")
         if self.num_envs * self.num_steps_per_env < self.num_mini_batches:
             raise UserError(
                 f"num_envs * num_steps_per_env ({self.num_envs * self.num_steps_per_env}) must be at least "
@@ -161,7 +176,7 @@ def rsl_rl_config(cfg: TrainManagerConfig, num_options: int) -> dict[str, Any]:
         "obs_normalization": cfg.obs_normalization,
     }
     algorithm = {
-        "class_name": "rsl_rl.algorithms:PPO",
+        "class_name": BOUNDED_PPO,
         "num_learning_epochs": cfg.num_learning_epochs,
         "num_mini_batches": cfg.num_mini_batches,
         "clip_param": cfg.clip_param,
@@ -173,6 +188,8 @@ def rsl_rl_config(cfg: TrainManagerConfig, num_options: int) -> dict[str, Any]:
         "max_grad_norm": cfg.max_grad_norm,
         "schedule": cfg.schedule,
         "desired_kl": cfg.desired_kl,
+        "max_learning_rate": cfg.max_learning_rate,
+        "min_learning_rate": cfg.min_learning_rate,
     }
     return {
         "num_steps_per_env": cfg.num_steps_per_env,
@@ -186,6 +203,13 @@ def rsl_rl_config(cfg: TrainManagerConfig, num_options: int) -> dict[str, Any]:
         "check_for_nan": True,
         "run_name": Path(cfg.run_dir).name,
     }
+
+
+def rate_ceiling(cfg: TrainManagerConfig, iteration: int) -> float:
+    """The ceiling on the learning rate for iteration `iteration` (0-based, the run's count): `max_learning_rate`,
+    falling linearly to `max_learning_rate_end` over `lr_anneal_iterations`."""
+    end = cfg.max_learning_rate if cfg.max_learning_rate_end is None else cfg.max_learning_rate_end
+    return annealed_max_rate(iteration, cfg.max_learning_rate, end, cfg.lr_anneal_iterations)
 
 
 def real_copy_factory(cfg: TrainManagerConfig) -> CopyFactory:
@@ -362,6 +386,7 @@ def _train_manager(cfg: TrainManagerConfig, make_copy: Optional[CopyFactory],
             nonlocal done
             done += 1
             entropy_floor(runner, cfg, it)
+            runner.alg.set_max_learning_rate(rate_ceiling(cfg, it + 1))
             if validation is not None:
                 validation(it, runner)  # EarlyStop ends the run
             bar.update(1)
@@ -382,6 +407,7 @@ def _train_manager(cfg: TrainManagerConfig, make_copy: Optional[CopyFactory],
                 runner.load(str(ckpt))
                 runner.current_learning_iteration += 1  # rsl-rl stores the last finished iteration
             start_it = runner.current_learning_iteration
+            runner.alg.set_max_learning_rate(rate_ceiling(cfg, start_it))
             write_text_atomic(run_dir / "config.json", json.dumps({
                 "train": asdict(cfg),
                 "rsl_rl": runner.cfg,
