@@ -373,6 +373,44 @@ def test_the_adaptive_schedule_follows_the_kl_and_resume_keeps_it(tmp_path):
     assert step2 == 10 and lr2 <= lr / 1.5 + 1e-12
 
 
+def _logged_lr(run_dir):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    acc = EventAccumulator(str(run_dir))
+    acc.Reload()
+    return [e.value for e in acc.Scalars("Loss/learning_rate")]
+
+
+def test_the_rate_ceiling_stops_the_adaptive_schedule_and_falls_by_iteration_across_a_resume(tmp_path):
+    """Under a huge KL target rsl-rl's schedule raises the rate 1.5x per mini-batch (after two iterations: at least
+    1e-3 x 1.5^2 uncapped, as the test above shows); with a ceiling it stops there. A ceiling falling from 1e-3 to 1e-4
+    over 4 iterations holds the rate at 1e-3, 7.75e-4, 5.5e-4, 3.25e-4 (hand-computed: 1e-3 - 0.9e-3 i / 4) in
+    iterations 0-3, and a run resumed after iteration 1 goes on with the ceilings of iterations 2 and 3."""
+    capped = train_manager(_tiny(tmp_path / "cap", desired_kl=10.0, max_learning_rate=1.2e-3), make_copy=fake_copy)
+    assert _saved_lr_and_adam_step(capped.checkpoint)[0] == pytest.approx(1.2e-3)
+    falling = dict(desired_kl=10.0, max_learning_rate=1e-3, max_learning_rate_end=1e-4, lr_anneal_iterations=4)
+    whole = train_manager(_tiny(tmp_path / "whole", iterations=4, **falling), make_copy=fake_copy)
+    want = [1e-3, 7.75e-4, 5.5e-4, 3.25e-4]
+    assert _logged_lr(whole.run_dir) == pytest.approx(want, rel=1e-5)
+    train_manager(_tiny(tmp_path / "split", iterations=2, **falling), make_copy=fake_copy)
+    resumed = train_manager(_tiny(tmp_path / "split", iterations=2, resume=True, **falling), make_copy=fake_copy)
+    # a checkpoint holds the rate of the iteration after it: iteration 4's ceiling, the end of the fall
+    assert _saved_lr_and_adam_step(resumed.checkpoint)[0] == pytest.approx(1e-4)
+    assert _saved_lr_and_adam_step(whole.checkpoint)[0] == pytest.approx(1e-4)
+    assert sorted(_logged_lr(resumed.run_dir)) == pytest.approx(sorted(want), rel=1e-5)
+
+
+def test_bounded_ppo_clamps_what_the_schedule_sets():
+    from hrl.train.bounded_ppo import annealed_max_rate
+
+    got = [annealed_max_rate(i, 1e-3, 1e-4, 90) for i in (0, 45, 90, 200)] + [annealed_max_rate(7, 1e-3, 1e-4, 0)]
+    assert got == pytest.approx([1e-3, 5.5e-4, 1e-4, 1e-4, 1e-3])
+    from hrl.errors import UserError
+
+    with pytest.raises(UserError, match="min_learning_rate"):
+        TrainManagerConfig(max_learning_rate=1e-6)
+
+
 def test_validation_keeps_the_best_checkpoint_and_stops_early(tmp_path):
     """Every iteration's greedy evaluation (3 validation episodes): best.pt is the checkpoint that scored best.json's
     rate (re-measured here from the file), Eval/placed is in TensorBoard, and a run whose evaluation does not beat
