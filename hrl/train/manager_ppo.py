@@ -15,7 +15,10 @@
 
 `cfg.resume` continues from the newest checkpoint in `cfg.run_dir` for `cfg.iterations` more iterations, with the
 learning rate the adaptive schedule had reached and the optimiser's state (both in the checkpoint), and the best so
-far from `best.json`. `entropy_floor` > 0 raises the entropy coefficient while the policy's mean entropy is below
+far from `best.json`. The algorithm is rsl-rl's PPO with its adaptive rate kept under a ceiling
+(`hrl.train.bounded_ppo.BoundedPPO`: `max_learning_rate`, falling to `max_learning_rate_end` over
+`lr_anneal_iterations`, set by the run's iteration count, so a resumed run goes on with the same ceilings).
+`entropy_floor` > 0 raises the entropy coefficient while the policy's mean entropy is below
 it (x1.5 per iteration, up to 10x `entropy_coef`) and lowers it back once above. It lives
 with the other training code (rsl-rl keeps runners apart from the modules they train): the manager itself, in
 `hrl/managers/`, needs none of it.
