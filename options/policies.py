@@ -90,17 +90,13 @@ class WideTurn(ChosenAtStart):
         self.scripted = ScriptedReach()
         self.active = policy
 
-    def turn(self, env: Any) -> float:
-        """The turn (rad, signed) from the hand's yaw now to its grasp yaw (`turn_to_grasp`)."""
-        return turn_to_grasp(env)
-
     def wide(self, env: Any) -> bool:
         """Whether this reach runs scripted: the selected object's grasp yaw follows its own yaw (`envs.objects.GRASP`,
         the cereal's narrow side), and the hand must turn more than `min_turn` to it. Where the grasp yaw is set by the
         bin's walls (milk, bread, can: along the nearest wall, a quarter turn from home or none, or near a corner the
         diagonal with the most clearance; `envs.objects.grasp_yaw`) stay with the policy: scripting them too did
         worse on validation seeds (docs/SORT.md, "Wide turns")."""
-        return GRASP[env.object_name].close_axis_yaw is not None and abs(self.turn(env)) > self.min_turn
+        return GRASP[env.object_name].close_axis_yaw is not None and abs(turn_to_grasp(env)) > self.min_turn
 
     def choose(self, env: Any) -> Policy:
         return self.scripted if self.wide(env) else self.policy

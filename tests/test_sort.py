@@ -556,14 +556,14 @@ def test_wide_turn_leaves_the_wall_set_grasp_yaws_to_the_policy(sort_env):
     """The milk, bread and can take a wall-set grasp yaw (on seed 1004 the milk's is a quarter turn from home), which
     the policy reaches in training: `WideTurn.wide` is false for them even at a quarter turn, true for the cereal."""
     from envs.tasks.pick_place import SORT_WIDE_TURN
-    from options.policies import WideTurn
+    from options.policies import WideTurn, turn_to_grasp
 
     wide = WideTurn(policy=lambda obs: obs, min_turn=SORT_WIDE_TURN)
     sort_env.reset(seed=1004)
     sort_env.select("milk")
-    assert abs(abs(np.degrees(wide.turn(sort_env))) - 90.0) < 2.0 and not wide.wide(sort_env)
+    assert abs(abs(np.degrees(turn_to_grasp(sort_env))) - 90.0) < 2.0 and not wide.wide(sort_env)
     sort_env.select("cereal")
-    assert abs(np.degrees(wide.turn(sort_env))) > 60.0 and wide.wide(sort_env)
+    assert abs(np.degrees(turn_to_grasp(sort_env))) > 60.0 and wide.wide(sort_env)
 
 
 def _reach_milk_1081(env, guard: bool) -> tuple[bool, float, bool]:
