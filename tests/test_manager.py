@@ -373,12 +373,13 @@ def test_the_adaptive_schedule_follows_the_kl_and_resume_keeps_it(tmp_path):
     assert step2 == 10 and lr2 <= lr / 1.5 + 1e-12
 
 
-def _logged_lr(run_dir):
+def _scalars(run_dir, tag: str) -> list[float]:
+    """The values of TensorBoard scalar `tag` that the run in `run_dir` logged, in order."""
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
     acc = EventAccumulator(str(run_dir))
     acc.Reload()
-    return [e.value for e in acc.Scalars("Loss/learning_rate")]
+    return [e.value for e in acc.Scalars(tag)]
 
 
 def test_the_rate_ceiling_stops_the_adaptive_schedule_and_falls_by_iteration_across_a_resume(tmp_path):
@@ -391,13 +392,13 @@ def test_the_rate_ceiling_stops_the_adaptive_schedule_and_falls_by_iteration_acr
     falling = dict(desired_kl=10.0, max_learning_rate=1e-3, max_learning_rate_end=1e-4, lr_anneal_iterations=4)
     whole = train_manager(_tiny(tmp_path / "whole", iterations=4, **falling), make_copy=fake_copy)
     want = [1e-3, 7.75e-4, 5.5e-4, 3.25e-4]
-    assert _logged_lr(whole.run_dir) == pytest.approx(want, rel=1e-5)
+    assert _scalars(whole.run_dir, "Loss/learning_rate") == pytest.approx(want, rel=1e-5)
     train_manager(_tiny(tmp_path / "split", iterations=2, **falling), make_copy=fake_copy)
     resumed = train_manager(_tiny(tmp_path / "split", iterations=2, resume=True, **falling), make_copy=fake_copy)
     # a checkpoint holds the rate of the iteration after it: iteration 4's ceiling, the end of the fall
     assert _saved_lr_and_adam_step(resumed.checkpoint)[0] == pytest.approx(1e-4)
     assert _saved_lr_and_adam_step(whole.checkpoint)[0] == pytest.approx(1e-4)
-    assert sorted(_logged_lr(resumed.run_dir)) == pytest.approx(sorted(want), rel=1e-5)
+    assert sorted(_scalars(resumed.run_dir, "Loss/learning_rate")) == pytest.approx(sorted(want), rel=1e-5)
 
 
 def test_bounded_ppo_clamps_what_the_schedule_sets():
@@ -415,8 +416,6 @@ def test_validation_keeps_the_best_checkpoint_and_stops_early(tmp_path):
     """Every iteration's greedy evaluation (3 validation episodes): best.pt is the checkpoint that scored best.json's
     rate (re-measured here from the file), Eval/placed is in TensorBoard, and a run whose evaluation does not beat
     its best (patience 1) stops before its 30 iterations."""
-    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
-
     cfg = _tiny(tmp_path, iterations=30, eval_every=1, eval_episodes=3, eval_seed=100, patience=1)
     res = train_manager(cfg, make_copy=fake_copy)
     assert res.stopped_early and res.iterations < 30
@@ -428,20 +427,14 @@ def test_validation_keeps_the_best_checkpoint_and_stops_early(tmp_path):
     again = [run_episode(env, m, options, seed=100 + e, max_decisions=8).object_placed for e in range(3)]
     assert np.mean(again) == pytest.approx(best["placed"])
     assert latest_checkpoint(tmp_path) == res.checkpoint == tmp_path / f"model_{res.iterations - 1}.pt"
-    acc = EventAccumulator(str(tmp_path))
-    acc.Reload()
-    assert len(acc.Scalars("Eval/placed")) == res.iterations
+    assert len(_scalars(tmp_path, "Eval/placed")) == res.iterations
 
 
 def test_the_entropy_floor_raises_the_coefficient_while_the_entropy_is_below_it(tmp_path):
     from hrl.train.manager_eval import ENTROPY_MAX_FACTOR
 
     res = train_manager(_tiny(tmp_path, iterations=3, entropy_floor=100.0), make_copy=fake_copy)  # always below
-    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
-
-    acc = EventAccumulator(str(res.run_dir))
-    acc.Reload()
-    coefs = [e.value for e in acc.Scalars("Train/entropy_coef")]
+    coefs = _scalars(res.run_dir, "Train/entropy_coef")
     assert coefs == pytest.approx([0.015, 0.0225, 0.03375])
     assert ENTROPY_MAX_FACTOR * 0.01 >= max(coefs)
 
