@@ -43,9 +43,12 @@ def gripper_to_reset(env: Any) -> float:
     return float(np.sign(c)) if abs(c) > 0.1 else 0.0
 
 
-def _joint_angles(obs: np.ndarray) -> np.ndarray:
-    """The seven arm joint angles (rad) from the cos/sin slots of the Eq. 9 observation."""
-    return np.arctan2(obs[OBS_LAYOUT["sin_q"]], obs[OBS_LAYOUT["cos_q"]])
+def _joint_error(obs: np.ndarray, q_home: np.ndarray) -> np.ndarray:
+    """(7,) rad: each arm joint's angle minus its home angle, from the cos/sin slots of the Eq. 9 observation,
+    wrapped to (-pi, pi]. The observation holds angles modulo 2 pi only; the joints' own angles (what `act` and
+    `termination` read, from MuJoCo) are exact."""
+    q = np.arctan2(obs[OBS_LAYOUT["sin_q"]], obs[OBS_LAYOUT["cos_q"]])
+    return np.angle(np.exp(1j * (q - q_home)))
 
 
 class HomeOption(Option):
@@ -73,8 +76,7 @@ class HomeOption(Option):
             return False
         if "home_error" in info:  # multi-object tasks: the largest joint error from home (rad)
             return bool(info["home_error"] > TOLERANCE)
-        q = _joint_angles(obs)
-        return self._q_home is None or bool(np.abs(q - self._q_home).max() > TOLERANCE)
+        return self._q_home is None or bool(np.abs(_joint_error(obs, self._q_home)).max() > TOLERANCE)
 
     def start(self, env: Any) -> None:
         self._env = env
@@ -85,9 +87,16 @@ class HomeOption(Option):
         self._lifting = bool(p[2] < CLEAR_Z)
         self._turning = True
 
+    def _q(self) -> np.ndarray:
+        """(7,) rad: the arm's joint angles, read from MuJoCo. Not from the observation's cos/sin: joint 6 homes at
+        2.94 rad (range -0.02..3.75); when its PD swings it past pi, arctan2 reads it 2 pi lower, and the PD drove
+        it into its upper limit. Home timed out so 54 times in 46 of 50 validation sorts, each time with joint 6
+        past pi."""
+        return self._env.data.qpos[self._env.refs.qpos_idx]
+
     def act(self, obs: np.ndarray) -> np.ndarray:
         e = self._env
-        q = _joint_angles(obs)
+        q = self._q()
         target = self._q_home.copy()
         p = e.data.site_xpos[e.refs.site_id]
         if self._rising:  # straight up off the object just released, before any joint swings the hand sideways
@@ -116,7 +125,7 @@ class HomeOption(Option):
         return a
 
     def termination(self, obs: np.ndarray, info: Mapping[str, Any]) -> Optional[Reason]:
-        q = _joint_angles(obs)
+        q = self._q()
         home = np.abs(q - self._q_home).max() < TOLERANCE and np.abs(obs[QDOT]).max() < 0.2
         width = obs[GRIPPER_QPOS][0] - obs[GRIPPER_QPOS][1]
         gripper = abs(width - self._env.reset_finger_width()) < WIDTH_TOLERANCE and gripper_to_reset(self._env) == 0.0

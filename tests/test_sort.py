@@ -146,6 +146,32 @@ def test_home_puts_the_gripper_back_where_reset_leaves_it(sort_env):
     assert abs(float(np.ravel(env.robosuite.robots[0].gripper["right"].current_action)[0])) < 0.1
 
 
+def test_home_brings_joint_6_back_across_pi(sort_env):
+    """Joint 6 homes at pi - 0.2 rad (robosuite's Panda `init_qpos`) and may turn to 3.75. From far below home its
+    PD swings it past pi, where the observation's cos/sin read it 2 pi lower (home timed out
+    54 times in 46 of 50 validation sorts). Turned down to 1.3 rad by its own torque, home must still end within its
+    tolerance of robosuite's home angles (read from MuJoCo's qpos), not against the joint's upper limit."""
+    from options.home import TOLERANCE
+    from options.registry import build_options as by_name
+    from options.runner import run_option
+
+    env = sort_env
+    obs, info = env.reset(seed=6)
+    j6 = env.refs.qpos_idx[5]
+    q_home = np.asarray(env.robosuite.robots[0].init_qpos)
+    turn = np.zeros(8, dtype=np.float32)
+    turn[5] = -1.0
+    while env.data.qpos[j6] > 1.3:
+        obs, _, _, _, info = env.step(turn)
+    home = by_name(["home"])[0]
+    assert home.can_start(obs, info)
+    highest = [0.0]
+    r = run_option(env, home, obs, info, on_step=lambda *_: highest.__setitem__(0, max(highest[0], env.data.qpos[j6])))
+    assert highest[0] > np.pi  # the case under test: joint 6 went past pi on its way home
+    assert r.reason is Reason.SUCCESS
+    assert np.abs(env.data.qpos[env.refs.qpos_idx] - q_home).max() < TOLERANCE
+
+
 # ------------------------------------------------------------------ PPO over (option, object) on a fake env
 class FakeSortEnv(gym.Env):
     """Two objects, a and b; each episode one of them (random, shown in the observation) lies on the other, so
