@@ -3,7 +3,9 @@ greedy validation rate and where, the last evaluation against it (target: within
 below the best after it (target: at most 5 points), and the run's wall-clock minutes (target: 60).
 
     python scripts/manager_stability.py logs/sort-manager-recipe/seed0 logs/sort-manager-recipe/seed1 \\
-        --json results/sort/manager_recipe/stability.json
+        --json results/sort/manager_recipe/stability.json --plot docs/figures/curves.png --labels "seed 0" "seed 1"
+
+`--plot` draws each run's greedy validation rate against its PPO iteration (needs matplotlib).
 """
 
 from __future__ import annotations
@@ -42,11 +44,37 @@ def check(run: Path) -> dict:
             "no_drop_over_5_points": all(top - r <= 0.05 + 1e-9 for r in after), "minutes": wall_minutes(run)}
 
 
+def plot(rows: list[dict], labels: list[str], out: Path) -> None:
+    """Each run's greedy validation rate (%) against the iteration it was measured after, one line per run."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7.5, 4.0))
+    for r, label in zip(rows, labels):
+        it = [i + 1 for i, _ in r["evaluations"]]
+        ax.plot(it, [100 * v for _, v in r["evaluations"]], marker="o", ms=3, label=label)
+    n = rows[0].get("episodes_per_evaluation") or "the"
+    ax.set_xlabel("PPO iteration")
+    ax.set_ylabel(f"all placed, {n} greedy validation episodes (%)")
+    ax.set_ylim(-2, 102)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower right", fontsize=8)
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+
+
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("runs", nargs="+", type=Path)
     p.add_argument("--json", default=None)
+    p.add_argument("--plot", type=Path, default=None, help="also draw the runs' validation curves to this PNG")
+    p.add_argument("--labels", nargs="+", default=None, help="one legend label per run (default: the run folders)")
     a = p.parse_args()
+    if a.labels is not None and len(a.labels) != len(a.runs):
+        p.error(f"--labels takes one label per run: {len(a.runs)} runs, {len(a.labels)} labels")
     rows = [check(r) for r in a.runs]
     for r in rows:
         print(f"{r['run']}: best {r['best']:.1%} at iteration {r['best_iteration']}, last {r['last']:.1%} "
@@ -55,6 +83,8 @@ def main() -> int:
     if a.json:
         Path(a.json).parent.mkdir(parents=True, exist_ok=True)
         Path(a.json).write_text(json.dumps({"command": " ".join(["python", *sys.argv]), "runs": rows}, indent=2) + "\n")
+    if a.plot:
+        plot(rows, a.labels or [str(r) for r in a.runs], a.plot)
     return 0
 
 
