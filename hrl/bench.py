@@ -125,6 +125,11 @@ TRAIN_VARIANTS: dict[str, tuple[dict[str, Any], int, str]] = {
     "utd025_async": ({"updates_per_step": 0.25, "update_every": 4}, 1, "async"),
     "reach": ({"recipe": "reach"}, 2, "serial"),
     "reach_async": ({"recipe": "reach"}, 1, "async"),
+    "reach_async_bf16": ({"recipe": "reach", "update_dtype": "bfloat16"}, 1, "async"),
+    # place: the packaged place recipe from the shipped reach's states and the braked grasp (Algorithm 1)
+    "place": ({"recipe": "place"}, 2, "serial"),
+    "place_async": ({"recipe": "place"}, 1, "async"),
+    "place_async_bf16": ({"recipe": "place", "update_dtype": "bfloat16"}, 1, "async"),
 }
 
 
@@ -164,10 +169,15 @@ def bench_train(steps: int = 3000, seed: int = 0, variants: tuple[str, ...] = tu
         train_kw: dict[str, Any] = {}
         if overrides.get("recipe"):
             from hrl import recipes
+            from hrl.defaults import SHIPPED
 
-            recipe = recipes.load("reach")
-            overrides = {k: v for k, v in recipe.sac.items() if k != "torch_threads"}
-            train_kw = {"success_bonus": recipe.train.get("success_bonus", 0.0), "demo_steps": 500}
+            option = overrides["recipe"]
+            recipe = recipes.load(option)
+            extra = {k: v for k, v in overrides.items() if k != "recipe"}
+            overrides = {**{k: v for k, v in recipe.sac.items() if k != "torch_threads"}, **extra}
+            train_kw = {"option": option, "success_bonus": recipe.train.get("success_bonus", 0.0), "demo_steps": 500}
+            if option == "place":
+                train_kw["reach_checkpoint"] = str(SHIPPED["reach"])
         sac_cfg = SACConfig(**{**overrides, "torch_threads": threads, "learning_starts": 256})
         with tempfile.TemporaryDirectory() as tmp:
             cfg = TrainConfig(steps=steps, checkpoint_every=10**9, log_every=500, env_process=mode == "env_process",
@@ -242,7 +252,8 @@ def bench_eval(episodes: int = 40, seed: int = 20000, workers: int = 0) -> dict[
     }
 
 
-def bench_update(updates: int = 200, seed: int = 0, threads: tuple[int, ...] = (1, 2)) -> dict[str, Any]:
+def bench_update(updates: int = 200, seed: int = 0, threads: tuple[int, ...] = (1, 2),
+                 dtypes: tuple[str, ...] = ("float32", "bfloat16")) -> dict[str, Any]:
     """The SAC update of the reach recipe (`hrl/recipes/reach.json`: batch 256, 256x256, LayerNorm critics, the
     behaviour-cloning term) against this machine's own matrix-multiply rate, in one run, per torch thread count.
 
@@ -250,7 +261,8 @@ def bench_update(updates: int = 200, seed: int = 0, threads: tuple[int, ...] = (
     and backward passes). The reference is a 256x256 by 256x256 float32 product, the update's largest shape, timed
     the same way. `update_vs_gemm` is the share of that rate the update reaches: near 1, only fewer FLOPs per env
     step (a smaller batch or network, fewer updates) make training faster; well below it, the update's other
-    work (small layers, element-wise ops, the optimiser) does.
+    work (small layers, element-wise ops, the optimiser) does. Keys "N bfloat16" time the same update with
+    `SACConfig.update_dtype` "bfloat16" (bfloat16 products), against the same float32 reference.
     """
     import torch
     from torch.utils.flop_counter import FlopCounterMode
@@ -266,8 +278,8 @@ def bench_update(updates: int = 200, seed: int = 0, threads: tuple[int, ...] = (
     before = torch.get_num_threads()
     out: dict[str, Any] = {"batch_size": sac_d.get("batch_size"), "recipe": "reach", "per_threads": {}}
     try:
-        for n in threads:
-            agent = SACAgent(52, 8, SACConfig(**sac_d, torch_threads=n))
+        for n, dtype in [(n, d) for d in dtypes for n in threads]:
+            agent = SACAgent(52, 8, SACConfig(**{**sac_d, "update_dtype": dtype}, torch_threads=n))
             bs = agent.cfg.batch_size
 
             def update() -> None:
@@ -282,7 +294,8 @@ def bench_update(updates: int = 200, seed: int = 0, threads: tuple[int, ...] = (
             a, b = torch.randn(256, 256), torch.randn(256, 256)
             gemm = 2 * 256**3 * _rate(lambda: a @ b, 20 * updates)
             out["update_gflop"] = flops / 1e9
-            out["per_threads"][str(n)] = {"update_ms": 1e3 / ups, "update_gflops": flops * ups / 1e9,
+            key = str(n) if dtype == "float32" else f"{n} {dtype}"
+            out["per_threads"][key] = {"update_ms": 1e3 / ups, "update_gflops": flops * ups / 1e9,
                                           "gemm_gflops": gemm / 1e9, "update_vs_gemm": flops * ups / gemm}
     finally:
         torch.set_num_threads(before)

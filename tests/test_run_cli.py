@@ -96,5 +96,5 @@ def test_bench_update_counts_the_reach_recipes_update(tmp_path):
     a, c = 52 * 256 + 256 * 256 + 256 * 16, 60 * 256 + 256 * 256 + 256
     assert (a, c) == (82_944, 81_152)
     assert res["update_gflop"] * 1e9 == pytest.approx(2 * 256 * (7 * a + 12 * c - 2 * (60 + 52) * 256))
-    assert set(res["per_threads"]) == {"1", "2"}
+    assert set(res["per_threads"]) == {"1", "2", "1 bfloat16", "2 bfloat16"}
     assert all(r["update_ms"] > 0 and r["update_vs_gemm"] > 0 for r in res["per_threads"].values())

@@ -80,8 +80,10 @@ def plain_sample(actor: Actor, obs: torch.Tensor, eps: torch.Tensor) -> tuple[to
 
 
 # (a) critic target and losses by hand ------------------------------------------------------------
-def test_update_losses_match_hand_computation():
-    cfg = tiny_cfg(init_alpha=0.3, gamma=0.9, reward_scale=2.0)
+@pytest.mark.parametrize("dtype,rel", [("float32", 1e-4), ("bfloat16", 2e-2)])
+def test_update_losses_match_hand_computation(dtype: str, rel: float):
+    """The losses against a float32/float64 computation by hand; with bfloat16 products (8 bits of mantissa) to 2%."""
+    cfg = tiny_cfg(init_alpha=0.3, gamma=0.9, reward_scale=2.0, update_dtype=dtype)
     agent = SACAgent(OBS, ACT, cfg)
     with torch.no_grad():  # make the target critics differ from the online ones
         for p in agent.qf_target.parameters():
@@ -113,7 +115,23 @@ def test_update_losses_match_hand_computation():
     info = agent.update(batch)
     assert set(info) == set(expected)
     for k, v in expected.items():
-        assert info[k] == pytest.approx(v, rel=1e-4, abs=1e-5), k
+        assert info[k] == pytest.approx(v, rel=rel, abs=rel / 10), k
+    assert all(p.dtype == torch.float32 for p in [*agent.actor.parameters(), *agent.qf.parameters()])
+
+
+def test_bfloat16_update_moves_the_weights_as_the_float32_one():
+    """Ten updates from the same state and batches: the bfloat16 run's weight change points the float32 run's way
+    (cosine > 0.99) and has its size (within 5%)."""
+    runs = {}
+    for dtype in ("float32", "bfloat16"):
+        agent = SACAgent(OBS, ACT, tiny_cfg(hidden=(64, 64), batch_size=32, update_dtype=dtype))
+        before = torch.cat([p.detach().flatten().clone() for p in agent.qf.parameters()])
+        for i in range(10):
+            agent.update(make_batch(32, seed=i))
+        runs[dtype] = torch.cat([p.detach().flatten() for p in agent.qf.parameters()]) - before
+    d32, d16 = runs["float32"], runs["bfloat16"]
+    assert float(torch.nn.functional.cosine_similarity(d32, d16, dim=0)) > 0.99
+    assert float(d16.norm() / d32.norm()) == pytest.approx(1.0, abs=0.05)
 
 
 def test_terminated_ignores_next_state_and_truncated_bootstraps():

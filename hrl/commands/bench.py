@@ -4,7 +4,8 @@
   train  reference, our env, SAC updates/s, end-to-end SAC training steps/s for several
          update-frequency / thread / overlap variants (`hrl.bench.TRAIN_VARIANTS`)
   update the reach recipe's SAC update: ms, GFLOP (torch's counter) and the share of this machine's
-         matrix-multiply rate it reaches, per torch thread count
+         matrix-multiply rate it reaches, per torch thread count,
+         in float32 and with bfloat16 products
   eval   the fixed pipeline (`hrl run`) and the reach evaluation (`hrl eval-option`), in this process and
          in one worker per core
 """

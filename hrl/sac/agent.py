@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import math
-from typing import Any, Callable, Optional
+from typing import Any, Callable, NamedTuple, Optional
 
 import numpy as np
 import torch
@@ -12,6 +13,19 @@ import torch
 from hrl.sac.buffer import ReplayBatch
 from hrl.sac.config import SACConfig
 from hrl.sac.networks import Actor, EnsembleQ, RunningMeanStd, polyak_update
+
+
+class _Losses(NamedTuple):
+    """One update's losses: `parts` (len(names),) for logging, the three summed by the backward pass (scalars),
+    the critics' Q(s, a) (2, B) and log pi(a|s) at the sampled actions (B,)."""
+
+    parts: torch.Tensor
+    names: list[str]
+    qf: torch.Tensor
+    actor: torch.Tensor
+    alpha: torch.Tensor
+    q: torch.Tensor
+    log_pi: torch.Tensor
 
 
 class NonFiniteLossError(RuntimeError):
@@ -86,6 +100,18 @@ class SACAgent:
         from self.generator: first for a' at s', then for a at s. Raises NonFiniteLossError before any
         optimizer step when a loss is NaN/inf.
         """
+        with self._precision():
+            losses = self._losses(batch, demo)
+        return self._step(losses)
+
+    def _precision(self) -> Any:
+        """The update's forward passes: a bfloat16 autocast with `update_dtype` "bfloat16", else nothing."""
+        if self.cfg.update_dtype == "bfloat16":
+            return torch.autocast(self.device.type, dtype=torch.bfloat16)
+        return contextlib.nullcontext()
+
+    def _losses(self, batch: ReplayBatch, demo: Optional[ReplayBatch]) -> "_Losses":
+        """Eq. 2-7's losses from the pre-update parameters, float32 (see `update`)."""
         cfg = self.cfg
         obs, next_obs = self.normalize(batch.obs), self.normalize(batch.next_obs)
         rewards = batch.rewards * cfg.reward_scale
@@ -129,7 +155,13 @@ class SACAgent:
         if demo is not None and cfg.bc_weight > 0:
             names.append("losses/bc")
             parts.append(bc_loss)
-        losses = torch.stack(parts)
+        return _Losses(torch.stack(parts), names, qf_loss, actor_loss, alpha_loss, q, log_pi)
+
+    def _step(self, loss: "_Losses") -> dict[str, float]:
+        """Check the losses, one backward pass, the optimiser steps and Eq. 19; the scalars to log."""
+        cfg = self.cfg
+        losses, names, log_pi = loss.parts, list(loss.names), loss.log_pi
+        alpha = self.log_alpha.detach().exp()
         if not bool(torch.isfinite(losses).all()):
             bad = {n: v for n, v in zip(names, losses.tolist()) if not math.isfinite(v)}
             raise NonFiniteLossError(
@@ -138,7 +170,7 @@ class SACAgent:
             )
 
         step_policy = self.num_updates % cfg.policy_delay == 0  # TD3-style delay of actor and alpha
-        total = qf_loss + (actor_loss + alpha_loss if step_policy else 0.0)
+        total = loss.qf + (loss.actor + loss.alpha if step_policy else 0.0)
         for opt in (self.critic_opt, self.actor_opt, self.alpha_opt):
             opt.zero_grad(set_to_none=True)
         total.backward()  # grads of Eq. 5 (critics) and Eq. 8 (actor, reparameterized); each loss its own params
@@ -152,7 +184,7 @@ class SACAgent:
         self.num_updates += 1
 
         names += ["charts/alpha", "charts/q_mean", "charts/entropy"]
-        charts = torch.stack([alpha, q.detach().mean(), -log_pi.detach().mean()])
+        charts = torch.stack([alpha, loss.q.detach().mean(), -log_pi.detach().mean()])
         return dict(zip(names, torch.cat([losses.detach(), charts]).tolist()))  # one device sync
 
     # ---------------------------------------------------------------- checkpointing

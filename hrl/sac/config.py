@@ -13,6 +13,10 @@ from hrl.dataclass_io import from_dict, read_json
 from hrl.errors import UserError
 
 
+#: Values of `SACConfig.update_dtype`.
+UPDATE_DTYPES: tuple[str, ...] = ("float32", "bfloat16")
+
+
 @dataclass(frozen=True)
 class SACConfig:
     """Hyperparameters of SAC (paper Sec. 3.2 / 4.2). Defaults suit the 52-D obs / 8-D action reach task."""
@@ -67,6 +71,10 @@ class SACConfig:
     n_step: int = 1
     """Steps per stored return (`hrl.sac.nstep`): the target bootstraps gamma^n ahead, cut at the episode's end
     (a time-limit truncation still bootstraps). 1 is the paper's one-step target."""
+    update_dtype: str = "float32"
+    """Precision of the update's matrix products: "float32", or "bfloat16" (torch autocast: the products in
+    bfloat16 with float32 accumulation, the losses, LayerNorm, the optimiser and the weights in float32). On CPUs
+    with AMX or AVX512-BF16 the products run 2-3x faster (`hrl bench update`). Acting stays float32."""
 
     def __post_init__(self) -> None:
         # from_dict/JSON give lists; keep the field hashable and frozen.
@@ -86,6 +94,7 @@ class SACConfig:
             "obs_clip must be > 0": self.obs_clip > 0,
             "torch_threads must be >= 0": self.torch_threads >= 0,
             "n_step must be >= 1": self.n_step >= 1,
+            f"update_dtype must be one of {', '.join(UPDATE_DTYPES)}": self.update_dtype in UPDATE_DTYPES,
         }
         bad = [msg for msg, ok in checks.items() if not ok]
         if bad:

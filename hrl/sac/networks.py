@@ -37,7 +37,8 @@ class Actor(nn.Module):
 
     def forward(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """obs (B, obs_dim) -> mean (B, act_dim), log_std (B, act_dim) in [LOG_STD_MIN, LOG_STD_MAX]."""
-        mean, raw = self.net(obs).chunk(2, dim=-1)  # (B, 2a) -> (B, a), (B, a)
+        # float(): under a bfloat16 autocast (`SACConfig.update_dtype`) the products are bfloat16, the rest float32
+        mean, raw = self.net(obs).float().chunk(2, dim=-1)  # (B, 2a) -> (B, a), (B, a)
         # Soft clamp (CleanRL): a hard clamp would zero the gradient outside the bounds.
         log_std = LOG_STD_MIN + 0.5 * (LOG_STD_MAX - LOG_STD_MIN) * (torch.tanh(raw) + 1.0)
         return mean, log_std
@@ -109,7 +110,7 @@ class EnsembleQ(nn.Module):
             if self.layer_norm:
                 h = F.layer_norm(h, h.shape[-1:])
             h = torch.baddbmm(b, torch.relu(h), w)
-        return rearrange(h, "n b 1 -> n b")
+        return rearrange(h, "n b 1 -> n b").float()  # float32 Q values under a bfloat16 autocast too
 
 
 @torch.no_grad()
