@@ -431,14 +431,17 @@ def train_manager(task: str = "pick_place", *, run_dir: Optional[str] = None, it
                   reach_recovery_checkpoint: Optional[Path] = None, max_decisions: Optional[int] = None,
                   step_cost: Optional[float] = None, mask_invalid: bool = True, eval_every: Optional[int] = None,
                   eval_episodes: Optional[int] = None, patience: Optional[int] = None,
-                  entropy_floor: Optional[float] = None, ppo: Optional[dict[str, Any]] = None) -> Any:
+                  entropy_floor: Optional[float] = None, ppo: Optional[dict[str, Any]] = None,
+                  workers: int = 0) -> Any:
     """PPO (rsl-rl) training of the learned manager over `task`'s options (`hrl.train.manager_ppo`); the option
     checkpoints as given (None: scripted). A greedy validation evaluation every `eval_every` iterations keeps the
     best as best.pt and stops after `patience` without a new best (`hrl.train.manager_eval`). Every setting left
     None comes from the task's manager recipe (`hrl.recipes.manager_recipe`: what trained the shipped manager), and
     `ppo` overrides the recipe's PPO fields (`TrainManagerConfig`); `perturb=("none",)` trains without one.
-    Returns its `TrainResult`."""
+    `workers` processes step the envs (0: one per core; the same manager for any number). Returns its `TrainResult`."""
     from dataclasses import fields
+
+    from hrl.parallel import default_workers
 
     from envs.tasks import get_task
     from hrl.managers.base import training_decision_limit
@@ -462,6 +465,8 @@ def train_manager(task: str = "pick_place", *, run_dir: Optional[str] = None, it
         raise UserError("--max-decisions must be at least 1")
     if step_cost < 0:
         raise UserError("--step-cost is a cost: give a value >= 0")
+    if workers < 0:
+        raise UserError("--workers must be at least 0 (0: one per core)")
     ppo_keys = {**recipe.ppo, **(ppo or {})}
     own = {f.name for f in fields(TrainManagerConfig)}
     bad = sorted(set(ppo_keys) - own)
@@ -479,6 +484,6 @@ def train_manager(task: str = "pick_place", *, run_dir: Optional[str] = None, it
         reach_recovery_checkpoint=None if reach_recovery_checkpoint is None else str(reach_recovery_checkpoint),
         env=ManagerEnvConfig(max_decisions=max_decisions, mask_invalid=mask_invalid, step_cost=step_cost),
         eval_every=k["eval_every"], eval_episodes=k["eval_episodes"], patience=k["patience"],
-        entropy_floor=k["entropy_floor"], recipe=recipe.name, **ppo_keys,
+        entropy_floor=k["entropy_floor"], recipe=recipe.name, workers=workers or default_workers(), **ppo_keys,
     )
     return ppo_train(cfg)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from pathlib import Path
 from typing import Any, Callable
 
 import mujoco
@@ -250,6 +251,62 @@ def bench_eval(episodes: int = 40, seed: int = 20000, workers: int = 0) -> dict[
         "eval_ratio": {k: v / ref for k, v in rates.items()},
         "workers_speedup": {k: rates[f"{k}_workers_{n}"] / rates[f"{k}_in_process"] for k in ("pipeline", "reach")},
     }
+
+
+def bench_manager(iterations: int = 3, seed: int = 0, workers: int = 0) -> dict[str, Any]:
+    """Learned-manager training speed: PPO iterations of the shipped pick_place recipe's shape (4 envs x 16
+    decisions, under drop:0.3, the shipped reach, recovery reach and place), with the envs stepped in this process
+    and in `workers` processes (0: one per core), start-up included, no validation; against plain robosuite stepping
+    before and after. Both runs collect the same decisions (`hrl.managers.copy_workers`), so their low-level steps
+    are equal and the speed-up is a ratio of wall times.
+    """
+    import tempfile
+
+    import envs
+    from hrl import api
+    from hrl.defaults import SHIPPED
+    from hrl.parallel import default_workers
+
+    n = workers or default_workers()
+    if iterations < 1 or n < 1:
+        raise UserError("--steps (iterations) and --workers must be at least 1")
+    rng = np.random.default_rng(seed)
+    plain = envs.make("reach", seed=seed, fast=False)
+    plain.reset(seed=seed)
+    ref_before = _rate(_stepper(plain, rng, full=False), 600)
+    wall: dict[str, float] = {}
+    steps: dict[str, float] = {}
+    for label, w in (("in_process", 1), (f"workers_{n}", n)):
+        with tempfile.TemporaryDirectory() as tmp:
+            t0 = time.perf_counter()
+            api.train_manager("pick_place", run_dir=tmp, iterations=iterations, seed=seed, eval_every=0, workers=w,
+                              reach_checkpoint=SHIPPED["reach"], place_checkpoint=SHIPPED["place"],
+                              reach_recovery_checkpoint=SHIPPED["reach_recovery"])
+            wall[label] = time.perf_counter() - t0
+            steps[label] = _logged_steps(Path(tmp))
+    ref_after = _rate(_stepper(plain, rng, full=False), 600)
+    plain.close()
+    ref = (ref_before + ref_after) / 2
+    return {
+        "robosuite_steps_per_s": ref, "robosuite_before_after": [ref_before, ref_after],
+        "iterations": iterations, "seed": seed, "workers": n,
+        "wall_s": wall, "finished_episode_steps": steps,
+        "workers_speedup": wall["in_process"] / wall[f"workers_{n}"],
+    }
+
+
+def _logged_steps(run_dir: Path) -> float:
+    """The low-level steps of the finished training episodes, summed over iterations, from rsl-rl's TensorBoard
+    scalars (Manager/low_level_steps is a mean per iteration; times its episode count where logged), as a check
+    that two runs collected the same; NaN without TensorBoard's reader."""
+    try:
+        from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+    except ImportError:  # pragma: no cover - tensorboard is a dependency
+        return float("nan")
+    acc = EventAccumulator(str(run_dir))
+    acc.Reload()
+    tag = next((t for t in acc.Tags().get("scalars", []) if t.endswith("low_level_steps")), None)
+    return float(sum(e.value for e in acc.Scalars(tag))) if tag else float("nan")
 
 
 def bench_update(updates: int = 200, seed: int = 0, threads: tuple[int, ...] = (1, 2),

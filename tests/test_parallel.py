@@ -72,3 +72,63 @@ def test_workers_must_be_positive():
 
     with pytest.raises(UserError, match="--workers must be at least 1"):
         api.run(episodes=1, workers=0)
+
+
+def _vec_rollout(workers: int, choices: list[list[int]]):
+    """Manager decisions on real robosuite pick_place copies (scripted options), in this process or in workers."""
+    import numpy as np
+    import torch
+
+    from hrl.managers.copy_workers import CopyWorkers
+    from hrl.managers.option_env import ManagerEnv, ManagerEnvConfig, OptionVecEnv
+    from hrl.train.manager_ppo import RealCopyFactory, TrainManagerConfig
+
+    make = RealCopyFactory(TrainManagerConfig(seed=3))
+    cfg = ManagerEnvConfig(max_decisions=4)
+    copies = CopyWorkers(make, 3, cfg, workers) if workers > 1 else [ManagerEnv(*make(i), cfg) for i in range(3)]
+    vec = OptionVecEnv(copies, seed=3)
+    try:
+        first = vec.get_observations()
+        out = [(first["policy"].numpy(), first["mask"].numpy())]
+        for ks in choices:
+            obs, rew, done, extras = vec.step(torch.tensor(ks, dtype=torch.float32)[:, None])
+            out.append((obs["policy"].numpy(), obs["mask"].numpy(), rew.numpy(), done.numpy(),
+                        extras["time_outs"].numpy(), {k: v.numpy() for k, v in extras["log"].items()}))
+        return out, np.array(vec._episodes)
+    finally:
+        vec.close()
+
+
+def test_manager_copies_in_workers_step_as_in_one_process():
+    """Three pick_place copies (one worker holds two) stepped through reach, grasp, place, release and an invalid
+    choice, past episode ends (max 4 decisions): every observation, mask, reward, done flag and log entry equals the
+    in-process copies', and the workers ran in other processes."""
+    import numpy as np
+
+    order = [[0, 0, 1], [1, 1, 0], [2, 2, 2], [3, 3, 3], [0, 1, 0], [1, 0, 1]]
+    one, eps_one = _vec_rollout(1, order)
+    two, eps_two = _vec_rollout(2, order)
+    assert (eps_one == eps_two).all() and eps_one.sum() > 3  # episodes ended and reset with the same seeds
+    for a, b in zip(one, two):
+        for x, y in zip(a, b):
+            if isinstance(x, dict):
+                assert x.keys() == y.keys() and all(np.array_equal(x[k], y[k]) for k in x)
+            else:
+                assert np.array_equal(x, y)
+
+
+def test_train_manager_with_workers_gives_the_same_manager(tmp_path):
+    """Two PPO iterations over real pick_place copies (scripted options): one process and two workers give the same
+    weights bit for bit."""
+    import torch
+
+    from hrl.train.manager_ppo import TrainManagerConfig, train_manager
+
+    weights = []
+    for w in (1, 2):
+        cfg = TrainManagerConfig(iterations=2, num_envs=2, num_steps_per_env=2, hidden_dims=(8,), eval_every=0,
+                                 run_dir=str(tmp_path / f"w{w}"), workers=w, progress=False, num_mini_batches=1)
+        res = train_manager(cfg)
+        weights.append(torch.load(res.checkpoint, weights_only=False)["actor_state_dict"])
+    assert weights[0].keys() == weights[1].keys()
+    assert all(torch.equal(weights[0][k], weights[1][k]) for k in weights[0])

@@ -6,6 +6,8 @@
   update the reach recipe's SAC update: ms, GFLOP (torch's counter) and the share of this machine's
          matrix-multiply rate it reaches, per torch thread count,
          in float32 and with bfloat16 products
+  manager PPO iterations of the pick_place manager recipe, its envs in this process and in one worker
+         per core
   eval   the fixed pipeline (`hrl run`) and the reach evaluation (`hrl eval-option`), in this process and
          in one worker per core
 """
@@ -22,20 +24,22 @@ HELP = "benchmark simulation or training speed as ratios to plain robosuite (sam
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("what", choices=("sim", "train", "update", "eval"), help="which benchmark")
-    p.add_argument("--steps", type=int, default=None, help="control steps per measurement (update: SAC updates)")
+    p.add_argument("what", choices=("sim", "train", "update", "manager", "eval"), help="which benchmark")
+    p.add_argument("--steps", type=int, default=None, help="control steps per measurement (update: SAC updates; manager: PPO iterations)")
     p.add_argument("--variants", default=None, metavar="A,B",
                    help="train only: comma-separated training variants (default all; see hrl.bench.TRAIN_VARIANTS)")
     p.add_argument("--episodes", type=int, default=40, help="eval only: episodes per measurement (default 40)")
-    p.add_argument("--workers", type=int, default=0, help="eval only: worker processes (default 0: one per core)")
+    p.add_argument("--workers", type=int, default=0, help="eval and manager: worker processes (default 0: one per core)")
     p.add_argument("--json", default=None, metavar="FILE", help="also write the figures as JSON")
 
 
 def main(args: argparse.Namespace) -> int:
-    from hrl.bench import bench_eval, bench_sim, bench_train, bench_update
+    from hrl.bench import bench_eval, bench_manager, bench_sim, bench_train, bench_update
 
     if args.what == "update":
         res = bench_update(**({"updates": args.steps} if args.steps else {}))
+    elif args.what == "manager":
+        res = bench_manager(**({"iterations": args.steps} if args.steps else {}), workers=args.workers)
     elif args.what == "eval":
         res = bench_eval(args.episodes, workers=args.workers)
     elif args.what == "sim":

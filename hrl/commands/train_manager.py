@@ -69,6 +69,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--patience", type=int, default=None,
                    help="stop after this many evaluations without a new best (0: never; default: the task's recipe, "
                         "6 for pick_place, 3 for sort)")
+    p.add_argument("--workers", type=int, default=0, metavar="N",
+                   help="processes that step the --num-envs envs at once (default 0: one per core; 1: in this "
+                        "process); the same episodes and the same manager for any N")
     p.add_argument("--entropy-floor", type=float, default=None, metavar="NATS",
                    help="raise the entropy coefficient while the policy's mean entropy is below this (0: off; "
                         "default: the task's recipe, off for pick_place, 0.3 for sort)")
@@ -90,7 +93,8 @@ def main(args: argparse.Namespace) -> int:
                             perturb=args.perturb, reach_checkpoint=reach_ck, place_checkpoint=place_ck,
                             reach_recovery_checkpoint=recovery_ck, max_decisions=args.max_decisions,
                             step_cost=args.step_cost, mask_invalid=args.mask_invalid, eval_every=args.eval_every,
-                            eval_episodes=args.eval_episodes, patience=args.patience, entropy_floor=args.entropy_floor)
+                            eval_episodes=args.eval_episodes, patience=args.patience, entropy_floor=args.entropy_floor,
+                            workers=args.workers)
     placed = "n/a (no episode finished)" if math.isnan(res.placed_rate) else f"{res.placed_rate:.0%}"
     print(f"trained {res.iterations} iterations in {res.run_dir} ({res.wall_s:.0f} s this call, {res.episodes} episodes)")
     print(f"training episodes placed (last 100, stochastic policy): {placed}")

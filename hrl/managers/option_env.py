@@ -194,25 +194,67 @@ class ManagerEnv:
         return Decision(reward, terminated, truncated, r, valid)
 
 
+@dataclass
+class CopyStep:
+    """One copy's decision, as `OptionVecEnv.step` needs it: the reward (float), whether the episode ended (`done`) and
+    by a time-out (`time_out`), whether the option could start (`valid`); for an episode that ended, `placed` (1.0 or
+    0.0), its decisions and low-level steps; then the manager observation (obs_dim,) float32 and the choices' masks
+    (K,) bool (None without `mask_invalid`), both of the next episode's first state where it ended."""
+
+    reward: float
+    done: bool
+    time_out: bool
+    valid: bool
+    placed: float
+    decisions: int
+    steps: int
+    obs: np.ndarray
+    mask: Optional[np.ndarray]
+
+
+def step_copy(copy: ManagerEnv, k: int, next_seed: int) -> CopyStep:
+    """Run choice `k` in `copy`; where the episode ends, reset it with `next_seed` (its next episode's seed)."""
+    d = copy.step(k)
+    done = d.terminated or d.truncated
+    placed = float(bool(copy.info.get("all_placed", copy.info.get("object_placed", False)))) if done else 0.0
+    decisions, steps = copy.decisions, copy.steps
+    obs = copy.reset(next_seed) if done else copy.observation()
+    return CopyStep(d.reward, done, done and d.truncated, d.valid, placed, decisions, steps, obs, copy_mask(copy))
+
+
+def copy_mask(copy: ManagerEnv) -> Optional[np.ndarray]:
+    """The copy's can-start mask (K,) bool, or None where its config does not mask invalid choices."""
+    return copy.can_start() if copy.cfg.mask_invalid else None
+
+
 class OptionVecEnv(VecEnv):
-    """N `ManagerEnv`s behind rsl-rl's `VecEnv` contract (stepped one after the other, on the CPU).
+    """N `ManagerEnv`s behind rsl-rl's `VecEnv` contract, on the CPU: in this process, stepped one after the other,
+    or in worker processes (`hrl.managers.copy_workers.CopyWorkers`), stepped at once. Both give the same episodes.
 
     Episodes reset automatically: `step` returns the first observation of the next episode where `dones` is set.
     Episode e of copy i uses the inner seed `seed + i + num_envs * e`.
     """
 
-    def __init__(self, copies: Sequence[ManagerEnv], seed: int = 0, device: str = "cpu") -> None:
-        if not copies:
-            raise ValueError("OptionVecEnv needs at least one ManagerEnv")
-        names = copies[0].option_names
-        if any(c.option_names != names for c in copies):
-            raise ValueError("all copies must have the same options in the same order")
-        self.copies = list(copies)
-        self.cfg: ManagerEnvConfig = copies[0].cfg
-        """The env config (rsl-rl's logger stores it)."""
-        self.num_envs = len(copies)
-        """Number of copies N."""
-        self.num_options = copies[0].num_options
+    def __init__(self, copies: Any, seed: int = 0, device: str = "cpu") -> None:
+        #: the copies in this process (a list of ManagerEnv), or None when `workers` holds them
+        self.copies: Optional[list[ManagerEnv]] = None
+        self.workers: Any = None
+        if isinstance(copies, (list, tuple)):
+            if not copies:
+                raise ValueError("OptionVecEnv needs at least one ManagerEnv")
+            names = copies[0].option_names
+            if any(c.option_names != names for c in copies):
+                raise ValueError("all copies must have the same options in the same order")
+            self.copies = list(copies)
+            self.num_envs = len(copies)
+            """Number of copies N."""
+            self._names, self.cfg, self.multi = list(names), copies[0].cfg, copies[0].multi
+        else:  # a CopyWorkers
+            self.workers = copies
+            self.num_envs = copies.num_envs
+            self._names, self.cfg, self.multi = list(copies.option_names), copies.cfg, copies.multi
+        """cfg: the env config (rsl-rl's logger stores it); multi: a multi-object task."""
+        self.num_options = len(self._names)
         """K: the number of options to choose from."""
         self.num_actions = 1
         """One option index per env, as a float (N, 1) tensor (see `hrl.managers.categorical`)."""
@@ -224,30 +266,45 @@ class OptionVecEnv(VecEnv):
         """Where the returned tensors live."""
         self.seed = seed
         self._episodes = [0] * self.num_envs
+        self._masks: list[Optional[np.ndarray]] = [None] * self.num_envs
         self._obs = np.stack([self._reset(i) for i in range(self.num_envs)])
         self.obs_dim = self._obs.shape[1]
         """Size of the manager observation."""
 
     @property
     def option_names(self) -> list[str]:
-        return self.copies[0].option_names
+        return list(self._names)
 
-    def _reset(self, i: int) -> np.ndarray:
+    def _next_seed(self, i: int) -> int:
+        """The seed of copy i's next episode (and count it)."""
         seed = self.seed + i + self.num_envs * self._episodes[i]
         self._episodes[i] += 1
-        return self.copies[i].reset(seed)
+        return seed
+
+    def _reset(self, i: int) -> np.ndarray:
+        seed = self._next_seed(i)
+        if self.copies is None:
+            obs, self._masks[i] = self.workers.reset(i, seed)
+            return obs
+        obs = self.copies[i].reset(seed)
+        self._masks[i] = copy_mask(self.copies[i])
+        return obs
 
     def _observations(self) -> TensorDict:
         # a copy: rsl-rl keeps this tensor until after the next step(), which rewrites self._obs in place
         td = {POLICY_KEY: torch.tensor(self._obs, dtype=torch.float32, device=self.device)}
         if self.cfg.mask_invalid:
-            masks = np.stack([c.can_start() for c in self.copies])
-            td[MASK_KEY] = torch.as_tensor(masks, dtype=torch.bool, device=self.device)
+            td[MASK_KEY] = torch.as_tensor(np.stack(self._masks), dtype=torch.bool, device=self.device)
         return TensorDict(td, batch_size=[self.num_envs], device=self.device)
 
     def get_observations(self) -> TensorDict:
         """{"policy": (N, obs_dim) float32} and, with `mask_invalid`, {"mask": (N, K) bool}."""
         return self._observations()
+
+    def close(self) -> None:
+        """Stop the worker processes, if any."""
+        if self.workers is not None:
+            self.workers.close()
 
     def step(self, actions: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
         """Run each copy's chosen option to its end.
@@ -261,28 +318,28 @@ class OptionVecEnv(VecEnv):
             low-level steps; per decision: the share of options chosen that could not start).
         """
         idx = torch.as_tensor(actions).detach().reshape(self.num_envs, -1)[:, 0].round().long().cpu().numpy()
-        rewards = np.zeros(self.num_envs, dtype=np.float32)
-        dones = np.zeros(self.num_envs, dtype=bool)
-        time_outs = np.zeros(self.num_envs, dtype=bool)
-        placed, decisions, steps = [], [], []
-        invalid = 0
-        for i, c in enumerate(self.copies):
-            d = c.step(int(np.clip(idx[i], 0, self.num_options - 1)))
-            rewards[i], invalid = d.reward, invalid + (not d.valid)
-            self._obs[i] = c.observation()
-            if d.terminated or d.truncated:
-                dones[i], time_outs[i] = True, d.truncated
-                placed.append(float(bool(c.info.get("all_placed", c.info.get("object_placed", False)))))
-                decisions.append(float(c.decisions))
-                steps.append(float(c.steps))
-                self._obs[i] = self._reset(i)
+        ks = [int(np.clip(k, 0, self.num_options - 1)) for k in idx]
+        # the seed each copy's next episode takes if this decision ends its episode (counted only if it does)
+        seeds = [self.seed + i + self.num_envs * self._episodes[i] for i in range(self.num_envs)]
+        if self.copies is None:
+            results = self.workers.step(ks, seeds)
+        else:
+            results = [step_copy(c, k, s) for c, k, s in zip(self.copies, ks, seeds)]
+        rewards = np.array([r.reward for r in results], dtype=np.float32)
+        dones = np.array([r.done for r in results], dtype=bool)
+        time_outs = np.array([r.time_out for r in results], dtype=bool)
+        ended = [r for r in results if r.done]
+        for i, r in enumerate(results):
+            self._obs[i], self._masks[i] = r.obs, r.mask
+            self._episodes[i] += r.done
+        invalid = sum(not r.valid for r in results)
         self.episode_length_buf += 1
         self.episode_length_buf[torch.as_tensor(dones)] = 0
         log: dict[str, torch.Tensor] = {"Manager/invalid_choice": torch.tensor(invalid / self.num_envs)}
-        if placed:
-            log["Manager/placed"] = torch.tensor(placed)
-            log["Manager/decisions"] = torch.tensor(decisions)
-            log["Manager/low_level_steps"] = torch.tensor(steps)
+        if ended:
+            log["Manager/placed"] = torch.tensor([r.placed for r in ended])
+            log["Manager/decisions"] = torch.tensor([float(r.decisions) for r in ended])
+            log["Manager/low_level_steps"] = torch.tensor([float(r.steps) for r in ended])
         extras = {"time_outs": torch.as_tensor(time_outs, device=self.device), "log": log}
         return (
             self._observations(),

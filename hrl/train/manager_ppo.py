@@ -63,7 +63,11 @@ class TrainManagerConfig:
     iterations: int = 50
     """PPO iterations in this call (with `resume`: this many more)."""
     num_envs: int = 2
-    """Option-level envs stepped in turn (each a robosuite pick_place env: about 1 s of CPU per episode)."""
+    """Option-level envs (each a robosuite pick_place env: about 1 s of CPU per episode)."""
+    workers: int = 1
+    """Processes that step the envs (`hrl.managers.copy_workers`): 1 steps them in turn in this process; more step
+    them at once (copy i in worker i % workers), with the same episodes and the same manager. `hrl train-manager`
+    and `hrl.api.train_manager` use one per core. The copy factory must be picklable for more than 1."""
     seed: int = 0
     """Seeds the envs (episode e of copy i: seed + i + num_envs * e) and torch (network init, sampling)."""
     run_dir: str = "logs/train-manager"
@@ -129,6 +133,8 @@ class TrainManagerConfig:
         if self.reach_recovery_checkpoint is not None and self.reach_checkpoint is None:
             raise UserError("reach_recovery_checkpoint needs a trained reach_checkpoint (the scripted reacher "
                              "runs every reach)")
+        if self.workers < 1:
+            raise UserError(f"workers must be at least 1, got {self.workers}")
         if self.iterations < 1:
             raise UserError(f"iterations must be at least 1, got {self.iterations}")
         if self.num_envs < 1:
@@ -215,24 +221,31 @@ def rate_ceiling(cfg: TrainManagerConfig, iteration: int) -> float:
     return annealed_max_rate(iteration, cfg.max_learning_rate, end, cfg.lr_anneal_iterations)
 
 
-def real_copy_factory(cfg: TrainManagerConfig) -> CopyFactory:
-    """Copies over robosuite pick_place with reach, grasp, place, release (`hrl.defaults.load_options`): the
-    checkpoints of `cfg.reach_checkpoint` / `cfg.place_checkpoint`, scripted where None, and
-    `cfg.reach_recovery_checkpoint` for reaches away from home."""
+@dataclass(frozen=True)
+class RealCopyFactory:
+    """Copies over the robosuite task `cfg.task` with its options (`hrl.defaults.task_options`): the checkpoints of
+    `cfg.reach_checkpoint` / `cfg.place_checkpoint`, scripted where None, and `cfg.reach_recovery_checkpoint` for
+    reaches away from home, under `cfg.perturb`. Picklable, so worker processes can build their copies."""
 
-    def make(i: int) -> tuple[Any, Sequence[Option]]:
+    cfg: TrainManagerConfig
+
+    def __call__(self, i: int) -> tuple[Any, Sequence[Option]]:
         import envs
         from hrl.perturb import apply_perturbations, parse_perturbs
 
         from hrl.defaults import task_options
 
+        cfg = self.cfg
         env = envs.make(cfg.task, seed=cfg.seed + i, object=cfg.object)
         options = task_options(env.task, *(None if c is None else Path(c) for c in
                                                 (cfg.reach_checkpoint, cfg.place_checkpoint,
                                                  cfg.reach_recovery_checkpoint)), learned=True)
         return apply_perturbations(env, options, parse_perturbs(cfg.perturb), seed=cfg.seed + i)
 
-    return make
+
+def real_copy_factory(cfg: TrainManagerConfig) -> CopyFactory:
+    """`RealCopyFactory(cfg)`: the copies of a real training run."""
+    return RealCopyFactory(cfg)
 
 
 def manager_metadata(cfg: TrainManagerConfig, vec: OptionVecEnv) -> dict[str, Any]:
@@ -240,7 +253,7 @@ def manager_metadata(cfg: TrainManagerConfig, vec: OptionVecEnv) -> dict[str, An
     return {
         "format": 1,
         "task": cfg.task,
-        "observation": "multi" if vec.copies[0].multi else "single",
+        "observation": "multi" if vec.multi else "single",
         "option_names": vec.option_names,
         "num_options": vec.num_options,
         "obs_dim": vec.obs_dim,
@@ -352,8 +365,6 @@ def train_manager(cfg: TrainManagerConfig, make_copy: Optional[CopyFactory] = No
 def _train_manager(cfg: TrainManagerConfig, make_copy: Optional[CopyFactory],
                    on_log: Optional[Callable[[int, dict[str, float]], None]]) -> TrainResult:
     """`train_manager` with the run folder's lock held."""
-    from hrl.progress import progress
-
     run_dir = Path(cfg.run_dir)
     ckpt = latest_checkpoint(run_dir)
     if ckpt is not None and not cfg.resume:
@@ -369,65 +380,82 @@ def _train_manager(cfg: TrainManagerConfig, make_copy: Optional[CopyFactory],
     t0 = time.perf_counter()
     with torch.random.fork_rng(devices=[]):  # seeded, without touching the caller's global torch RNG
         torch.manual_seed(cfg.seed)
-        vec = OptionVecEnv([ManagerEnv(*make_copy(i), cfg.env) for i in range(cfg.num_envs)], seed=cfg.seed,
-                           device=cfg.device)
-        meta = manager_metadata(cfg, vec)
+        if min(cfg.workers, cfg.num_envs) > 1:
+            from hrl.managers.copy_workers import CopyWorkers
+
+            copies: Any = CopyWorkers(make_copy, cfg.num_envs, cfg.env, cfg.workers)
+        else:
+            copies = [ManagerEnv(*make_copy(i), cfg.env) for i in range(cfg.num_envs)]
+        vec = OptionVecEnv(copies, seed=cfg.seed, device=cfg.device)
+        try:
+            return _learn(cfg, vec, make_copy, on_log, run_dir, ckpt, t0)
+        finally:
+            vec.close()
+
+
+def _learn(cfg: TrainManagerConfig, vec: OptionVecEnv, make_copy: CopyFactory,
+           on_log: Optional[Callable[[int, dict[str, float]], None]], run_dir: Path, ckpt: Optional[Path],
+           t0: float) -> TrainResult:
+    """PPO over `vec` (see `train_manager`), inside the caller's seeded torch RNG."""
+    from hrl.progress import progress
+
+    meta = manager_metadata(cfg, vec)
+    if ckpt is not None:
+        _check_resumable(ckpt, meta)
+    train_cfg = rsl_rl_config(cfg, vec.num_options)
+
+    bar = progress(total=cfg.iterations, desc="train-manager", unit="it",
+                   disable=None if cfg.progress else True)
+    every = max(1, cfg.iterations // 10)
+
+    done = 0
+    from hrl.train.manager_eval import EarlyStop, Validation, entropy_floor
+
+    validation = Validation(cfg, make_copy, run_dir) if cfg.eval_every > 0 else None
+
+    def report(it: int, s: dict[str, float]) -> None:
+        nonlocal done
+        done += 1
+        entropy_floor(runner, cfg, it)
+        runner.alg.set_max_learning_rate(rate_ceiling(cfg, it + 1))
+        if validation is not None:
+            validation(it, runner)  # EarlyStop ends the run
+        bar.update(1)
+        placed = "n/a" if np.isnan(s["placed"]) else f"{s['placed']:.0%}"
+        bar.set_postfix(placed=placed, reward=f"{s['reward']:.3f}")
+        if on_log is not None:
+            on_log(it, s)
+        elif cfg.progress and bar.disable and (done % every == 0 or done == cfg.iterations):
+            tail = (f"placed {placed}, mean reward {s['reward']:.3f} over the last "
+                    f"{min(int(s['episodes']), 100)} episodes" if s["episodes"] else "no episode finished yet")
+            print(f"train-manager: iteration {it + 1} ({done}/{cfg.iterations} this call): {tail}",
+                  file=sys.stderr)
+
+    with open(run_dir / "rsl_rl.log", "a", encoding="utf-8") as sink, contextlib.redirect_stdout(sink):
+        runner = ManagerRunner(vec, copy.deepcopy(train_cfg), str(run_dir), cfg.device, meta, report)
+        runner.add_git_repo_to_log(__file__)
         if ckpt is not None:
-            _check_resumable(ckpt, meta)
-        train_cfg = rsl_rl_config(cfg, vec.num_options)
-
-        bar = progress(total=cfg.iterations, desc="train-manager", unit="it",
-                       disable=None if cfg.progress else True)
-        every = max(1, cfg.iterations // 10)
-
-        done = 0
-        from hrl.train.manager_eval import EarlyStop, Validation, entropy_floor
-
-        validation = Validation(cfg, make_copy, run_dir) if cfg.eval_every > 0 else None
-
-        def report(it: int, s: dict[str, float]) -> None:
-            nonlocal done
-            done += 1
-            entropy_floor(runner, cfg, it)
-            runner.alg.set_max_learning_rate(rate_ceiling(cfg, it + 1))
-            if validation is not None:
-                validation(it, runner)  # EarlyStop ends the run
-            bar.update(1)
-            placed = "n/a" if np.isnan(s["placed"]) else f"{s['placed']:.0%}"
-            bar.set_postfix(placed=placed, reward=f"{s['reward']:.3f}")
-            if on_log is not None:
-                on_log(it, s)
-            elif cfg.progress and bar.disable and (done % every == 0 or done == cfg.iterations):
-                tail = (f"placed {placed}, mean reward {s['reward']:.3f} over the last "
-                        f"{min(int(s['episodes']), 100)} episodes" if s["episodes"] else "no episode finished yet")
-                print(f"train-manager: iteration {it + 1} ({done}/{cfg.iterations} this call): {tail}",
-                      file=sys.stderr)
-
-        with open(run_dir / "rsl_rl.log", "a", encoding="utf-8") as sink, contextlib.redirect_stdout(sink):
-            runner = ManagerRunner(vec, copy.deepcopy(train_cfg), str(run_dir), cfg.device, meta, report)
-            runner.add_git_repo_to_log(__file__)
-            if ckpt is not None:
-                runner.load(str(ckpt))
-                runner.current_learning_iteration += 1  # rsl-rl stores the last finished iteration
-            start_it = runner.current_learning_iteration
-            runner.alg.set_max_learning_rate(rate_ceiling(cfg, start_it))
-            write_text_atomic(run_dir / "config.json", json.dumps({
-                "train": asdict(cfg),
-                "rsl_rl": runner.cfg,
-                "manager": meta,
-                "resumed_from": str(ckpt) if ckpt is not None else None,
-                "start_iteration": start_it,
-            }, indent=2, default=str))
-            try:
-                runner.learn(cfg.iterations)
-            except EarlyStop as stop:
-                print(f"train-manager: stopped early after iteration {runner.current_learning_iteration + 1}: {stop}",
-                      file=sys.stderr)
-                runner.save(str(run_dir / f"model_{runner.current_learning_iteration}.pt"))
-            finally:
-                bar.close()
-                if runner.logger.writer is not None:  # rsl-rl stops only its own LogWriters
-                    runner.logger.writer.close()
+            runner.load(str(ckpt))
+            runner.current_learning_iteration += 1  # rsl-rl stores the last finished iteration
+        start_it = runner.current_learning_iteration
+        runner.alg.set_max_learning_rate(rate_ceiling(cfg, start_it))
+        write_text_atomic(run_dir / "config.json", json.dumps({
+            "train": asdict(cfg),
+            "rsl_rl": runner.cfg,
+            "manager": meta,
+            "resumed_from": str(ckpt) if ckpt is not None else None,
+            "start_iteration": start_it,
+        }, indent=2, default=str))
+        try:
+            runner.learn(cfg.iterations)
+        except EarlyStop as stop:
+            print(f"train-manager: stopped early after iteration {runner.current_learning_iteration + 1}: {stop}",
+                  file=sys.stderr)
+            runner.save(str(run_dir / f"model_{runner.current_learning_iteration}.pt"))
+        finally:
+            bar.close()
+            if runner.logger.writer is not None:  # rsl-rl stops only its own LogWriters
+                runner.logger.writer.close()
     stats = runner.logger.stats()  # type: ignore[attr-defined]
     newest = latest_checkpoint(run_dir)
     assert newest is not None, "rsl-rl saves a checkpoint after the last iteration"

@@ -1,0 +1,17 @@
+#!/bin/bash
+# Issue 27: the reach recipe with bfloat16 update products (async collector, as shipped), two training seeds,
+# against the float32 async runs of results/async_check on the same 1,000 validation episodes.
+cd "$REPO"
+export PYTHONPATH="$REPO"
+HRL="$VENV/bin/python -m hrl.cli"
+OUT="$REPO"/logs/bf16_check
+mkdir -p $OUT
+echo '{"sac": {"update_dtype": "bfloat16"}}' > $OUT/bf16.json
+for s in 0 1; do
+  if [ ! -f $OUT/seed$s/policy.pt ]; then
+    R=""; [ -d $OUT/seed$s ] && ls $OUT/seed$s/ckpt_*.pt >/dev/null 2>&1 && R="--resume"
+    /usr/bin/time -v $HRL train-option reach --seed $s --config $OUT/bf16.json --run-dir $OUT/seed$s $R > $OUT/train_seed$s.log 2>&1
+  fi
+  [ -f $OUT/val_bf16_seed$s.json ] || OMP_NUM_THREADS=1 $HRL eval-option reach --checkpoint $OUT/seed$s/policy.pt --episodes 1000 --seed 0 --json $OUT/val_bf16_seed$s.json > $OUT/val_bf16_seed$s.log 2>&1
+done
+touch $OUT/done
