@@ -432,13 +432,15 @@ def train_manager(task: str = "pick_place", *, run_dir: Optional[str] = None, it
                   step_cost: Optional[float] = None, mask_invalid: bool = True, eval_every: Optional[int] = None,
                   eval_episodes: Optional[int] = None, patience: Optional[int] = None,
                   entropy_floor: Optional[float] = None, ppo: Optional[dict[str, Any]] = None,
-                  workers: int = 0) -> Any:
+                  workers: int = 1) -> Any:
     """PPO (rsl-rl) training of the learned manager over `task`'s options (`hrl.train.manager_ppo`); the option
     checkpoints as given (None: scripted). A greedy validation evaluation every `eval_every` iterations keeps the
     best as best.pt and stops after `patience` without a new best (`hrl.train.manager_eval`). Every setting left
     None comes from the task's manager recipe (`hrl.recipes.manager_recipe`: what trained the shipped manager), and
     `ppo` overrides the recipe's PPO fields (`TrainManagerConfig`); `perturb=("none",)` trains without one.
-    `workers` processes step the envs (0: one per core; the same manager for any number). Returns its `TrainResult`."""
+    `workers` processes step the envs and run the validation episodes (1: this one; 0: one per core, as
+    `hrl train-manager` does; the same manager for any number; more than 1 spawns processes, so a script calling
+    this needs an `if __name__ == "__main__":` guard). Returns its `TrainResult`."""
     from dataclasses import fields
 
     from hrl.parallel import default_workers

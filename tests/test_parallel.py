@@ -118,17 +118,23 @@ def test_manager_copies_in_workers_step_as_in_one_process():
 
 
 def test_train_manager_with_workers_gives_the_same_manager(tmp_path):
-    """Two PPO iterations over real pick_place copies (scripted options): one process and two workers give the same
-    weights bit for bit."""
+    """Two PPO iterations over real pick_place copies (scripted options), each followed by a greedy validation of 3
+    episodes under drop:0.5: one process and two workers (the validation episodes split between them) give the same
+    weights bit for bit and the same validation history."""
+    import json
+
     import torch
 
     from hrl.train.manager_ppo import TrainManagerConfig, train_manager
 
-    weights = []
+    weights, history = [], []
     for w in (1, 2):
-        cfg = TrainManagerConfig(iterations=2, num_envs=2, num_steps_per_env=2, hidden_dims=(8,), eval_every=0,
-                                 run_dir=str(tmp_path / f"w{w}"), workers=w, progress=False, num_mini_batches=1)
+        cfg = TrainManagerConfig(iterations=2, num_envs=2, num_steps_per_env=2, hidden_dims=(8,), eval_every=1,
+                                 eval_episodes=3, patience=0, perturb=("drop:0.5",), run_dir=str(tmp_path / f"w{w}"),
+                                 workers=w, progress=False, num_mini_batches=1)
         res = train_manager(cfg)
         weights.append(torch.load(res.checkpoint, weights_only=False)["actor_state_dict"])
+        history.append(json.loads((tmp_path / f"w{w}" / "best.json").read_text())["history"])
     assert weights[0].keys() == weights[1].keys()
     assert all(torch.equal(weights[0][k], weights[1][k]) for k in weights[0])
+    assert history[0] == history[1] and len(history[0]) == 2

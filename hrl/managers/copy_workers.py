@@ -6,6 +6,9 @@ process the copies run one after the other on one core; `CopyWorkers` spreads th
 copy's episodes depend on its own seeds alone (`OptionVecEnv`), and PPO's sampling stays in the learner's process,
 so a run gives the same episodes, and the same manager, with any number of workers (tests/test_manager.py).
 
+`call` runs other jobs in the workers while the copies wait: the training's validation episodes
+(`hrl.train.manager_eval`), split over the workers between iterations.
+
 `make_copy(i)` must be picklable (a module-level class, `hrl.train.manager_ppo.RealCopyFactory`); each worker calls
 it for its copies and runs torch on one thread. A worker's error is raised in the learner's process with its
 traceback; a worker that dies is named with its exit code.
@@ -32,6 +35,7 @@ def _serve(make_copy: Callable[[int], tuple[Any, Sequence[Any]]], indices: list[
     """A worker: build copies `indices`, then answer "reset" and "step" until "close"."""
     try:
         copies = {i: ManagerEnv(*make_copy(i), cfg) for i in indices}
+        context: dict[str, Any] = {}
         first = copies[indices[0]]
         conn.send(("ok", (first.option_names, first.multi)))
         while True:
@@ -41,6 +45,9 @@ def _serve(make_copy: Callable[[int], tuple[Any, Sequence[Any]]], indices: list[
             if msg[0] == "reset":
                 _, i, seed = msg
                 conn.send(("ok", (copies[i].reset(seed), copy_mask(copies[i]))))
+            elif msg[0] == "call":  # a job handed in by a higher layer (a validation evaluation), with this
+                conn.send(("ok", msg[1](context)))  # worker's own context dict to keep what it builds
+
             else:  # ("step", [(i, k, next_seed), ...])
                 conn.send(("ok", [step_copy(copies[i], k, s) for i, k, s in msg[1]]))
     except BaseException as exc:  # noqa: BLE001 - sent back to the learner, which raises it
@@ -124,6 +131,19 @@ class CopyWorkers:
             for (i, _, _), res in zip(job, self._answer(w)):
                 out[i] = res
         return out  # type: ignore[return-value]
+
+    @property
+    def num_workers(self) -> int:
+        return len(self._conns)
+
+    def call(self, jobs: Sequence[Callable[[dict[str, Any]], Any]]) -> list[Any]:
+        """Run jobs[w](context) in worker w, all at once (one job per worker); their results in order. `context` is
+        a dict each worker keeps between calls (for what a job builds once, such as an evaluation env)."""
+        if len(jobs) != len(self._conns):
+            raise ValueError(f"one job per worker: {len(self._conns)} workers, {len(jobs)} jobs")
+        for conn, job in zip(self._conns, jobs):
+            conn.send(("call", job))
+        return [self._answer(w) for w in range(len(jobs))]
 
     def close(self) -> None:
         """Stop the workers (idempotent)."""

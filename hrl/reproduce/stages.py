@@ -55,7 +55,8 @@ class Budget:
     """Per training stage ("reach", "place", "recovery"): {"train": {...}, "sac": {...}} over its recipe."""
     eval_envs: int = 2
     """Worker processes of the evaluations (Table 1's reach episodes, Table 2's and the learned rows' pick-and-place
-    episodes); every episode depends on its seed alone, so the tables are the same for any number."""
+    episodes) and of the manager's training envs and validation; every episode depends on its seed alone, so the
+    tables and the manager are the same for any number."""
 
     @classmethod
     def from_file(cls, path: Optional[str]) -> "Budget":
@@ -159,7 +160,7 @@ def train_manager_stage(t: Trial, s: Shared, b: Budget) -> int:
                           reach_checkpoint=t.reach_policy, reach_recovery_checkpoint=s.recovery_policy,
                           place_checkpoint=t.place_policy, resume=done is not None,
                           iterations=iterations - it, eval_every=b.manager_eval_every,
-                          eval_episodes=b.manager_eval_episodes, patience=patience)
+                          eval_episodes=b.manager_eval_episodes, patience=patience, workers=b.eval_envs)
     best = t.manager_run / "best.pt"
     copy_atomic(best if best.is_file() else latest_checkpoint(t.manager_run), t.manager)
     return 0

@@ -12,6 +12,7 @@ after `patience` evaluations without one the run stops.
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Optional, Sequence
 
@@ -23,6 +24,33 @@ from hrl.atomic import write_text_atomic
 ENTROPY_STEP: float = 1.5
 #: ... and stays between the configured coefficient and this multiple of it.
 ENTROPY_MAX_FACTOR: float = 10.0
+
+
+@dataclass(frozen=True)
+class EvalEpisodes:
+    """A share of one validation evaluation, run in a `CopyWorkers` process: the greedy manager with the policy
+    weights `weights` (a state dict) and checkpoint metadata `meta` over `seeds`, on an evaluation copy
+    `make_copy(index)` built once per worker. Returns each episode's strict success, in the order of `seeds`."""
+
+    make_copy: Callable[[int], tuple[Any, Sequence[Any]]]
+    index: int
+    seeds: tuple[int, ...]
+    max_decisions: int
+    weights: dict[str, Any]
+    meta: dict[str, Any]
+
+    def __call__(self, context: dict[str, Any]) -> list[bool]:
+        from hrl.episode import run_episode
+        from hrl.managers.learned import LearnedManager, build_actor
+
+        if "validation_copy" not in context:
+            context["validation_copy"] = self.make_copy(self.index)
+        env, options = context["validation_copy"]
+        actor = build_actor(self.meta)
+        actor.load_state_dict(self.weights)
+        manager = LearnedManager.from_policy(actor, self.meta)
+        return [bool(run_episode(env, manager, options, seed=s, max_decisions=self.max_decisions).object_placed)
+                for s in self.seeds]
 
 
 class EarlyStop(Exception):
@@ -39,9 +67,12 @@ class Validation:
         run_dir: where best.pt and best.json go.
     """
 
-    def __init__(self, cfg: Any, make_copy: Callable[[int], tuple[Any, Sequence[Any]]], run_dir: Path) -> None:
-        self.cfg, self.run_dir = cfg, Path(run_dir)
-        self.env, self.options = make_copy(cfg.num_envs)
+    def __init__(self, cfg: Any, make_copy: Callable[[int], tuple[Any, Sequence[Any]]], run_dir: Path,
+                 workers: Any = None) -> None:
+        self.cfg, self.run_dir, self.make_copy = cfg, Path(run_dir), make_copy
+        #: the training's `CopyWorkers`: the episodes run there, split over its workers; None: in this process
+        self.workers = workers
+        self.env, self.options = make_copy(cfg.num_envs) if workers is None else (None, None)
         path = self.run_dir / "best.json"
         self.best: Optional[dict[str, Any]] = json.loads(path.read_text()) if path.is_file() else None
         self.stopped = False
@@ -54,11 +85,19 @@ class Validation:
         from hrl.episode import run_episode
         from hrl.managers.learned import LearnedManager
 
+        seeds = [self.cfg.eval_seed + e for e in range(self.cfg.eval_episodes)]
+        if self.workers is not None:  # an episode depends on its seed alone: the same hits as in this process
+            weights = {k: v.detach().clone() for k, v in runner.alg.get_policy().state_dict().items()}
+            n = self.workers.num_workers
+            parts = self.workers.call([EvalEpisodes(self.make_copy, self.cfg.num_envs, tuple(seeds[w::n]),
+                                                    self.cfg.env.max_decisions, weights, dict(runner.meta))
+                                       for w in range(n)])
+            hits = [parts[e % n][e // n] for e in range(len(seeds))]
+            return float(np.mean(hits))
         manager = LearnedManager.from_policy(runner.alg.get_policy(), runner.meta)  # puts the actor in eval mode
         try:
-            hits = [run_episode(self.env, manager, self.options, seed=self.cfg.eval_seed + e,
-                                max_decisions=self.cfg.env.max_decisions).object_placed
-                    for e in range(self.cfg.eval_episodes)]
+            hits = [run_episode(self.env, manager, self.options, seed=seed,
+                                max_decisions=self.cfg.env.max_decisions).object_placed for seed in seeds]
         finally:
             runner.alg.train_mode()
         return float(np.mean(hits))

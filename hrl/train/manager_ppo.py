@@ -411,7 +411,7 @@ def _learn(cfg: TrainManagerConfig, vec: OptionVecEnv, make_copy: CopyFactory,
     done = 0
     from hrl.train.manager_eval import EarlyStop, Validation, entropy_floor
 
-    validation = Validation(cfg, make_copy, run_dir) if cfg.eval_every > 0 else None
+    validation = Validation(cfg, make_copy, run_dir, workers=vec.workers) if cfg.eval_every > 0 else None
 
     def report(it: int, s: dict[str, float]) -> None:
         nonlocal done
