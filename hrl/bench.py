@@ -258,7 +258,8 @@ def bench_manager(iterations: int = 3, seed: int = 0, workers: int = 0) -> dict[
     decisions, under drop:0.3, the shipped reach, recovery reach and place), with the envs stepped in this process
     and in `workers` processes (0: one per core), start-up included, no validation; against plain robosuite stepping
     before and after. Both runs collect the same decisions (`hrl.managers.copy_workers`), so their low-level steps
-    are equal and the speed-up is a ratio of wall times.
+    are equal and the speed-up is a ratio of wall times: the whole run's (the workers' start-up, about 5-10 s,
+    included) and the median iteration's collection time (rsl-rl's Perf/collection_time: the steady state).
     """
     import tempfile
 
@@ -276,6 +277,7 @@ def bench_manager(iterations: int = 3, seed: int = 0, workers: int = 0) -> dict[
     ref_before = _rate(_stepper(plain, rng, full=False), 600)
     wall: dict[str, float] = {}
     steps: dict[str, float] = {}
+    collect: dict[str, float] = {}
     for label, w in (("in_process", 1), (f"workers_{n}", n)):
         with tempfile.TemporaryDirectory() as tmp:
             t0 = time.perf_counter()
@@ -284,29 +286,39 @@ def bench_manager(iterations: int = 3, seed: int = 0, workers: int = 0) -> dict[
                               reach_recovery_checkpoint=SHIPPED["reach_recovery"])
             wall[label] = time.perf_counter() - t0
             steps[label] = _logged_steps(Path(tmp))
+            collect[label] = _scalar_median(Path(tmp), "Perf/collection_time")
     ref_after = _rate(_stepper(plain, rng, full=False), 600)
     plain.close()
     ref = (ref_before + ref_after) / 2
     return {
         "robosuite_steps_per_s": ref, "robosuite_before_after": [ref_before, ref_after],
         "iterations": iterations, "seed": seed, "workers": n,
-        "wall_s": wall, "finished_episode_steps": steps,
+        "wall_s": wall, "finished_episode_steps": steps, "collection_s_per_iteration": collect,
         "workers_speedup": wall["in_process"] / wall[f"workers_{n}"],
+        "workers_speedup_per_iteration": collect["in_process"] / collect[f"workers_{n}"],
     }
 
 
-def _logged_steps(run_dir: Path) -> float:
-    """The low-level steps of the finished training episodes, summed over iterations, from rsl-rl's TensorBoard
-    scalars (Manager/low_level_steps is a mean per iteration; times its episode count where logged), as a check
-    that two runs collected the same; NaN without TensorBoard's reader."""
-    try:
-        from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
-    except ImportError:  # pragma: no cover - tensorboard is a dependency
-        return float("nan")
+def _scalars(run_dir: Path, suffix: str) -> list[float]:
+    """The values of the TensorBoard scalar whose tag ends with `suffix` in `run_dir` ([] where there is none)."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
     acc = EventAccumulator(str(run_dir))
     acc.Reload()
-    tag = next((t for t in acc.Tags().get("scalars", []) if t.endswith("low_level_steps")), None)
-    return float(sum(e.value for e in acc.Scalars(tag))) if tag else float("nan")
+    tag = next((t for t in acc.Tags().get("scalars", []) if t.endswith(suffix)), None)
+    return [e.value for e in acc.Scalars(tag)] if tag else []
+
+
+def _logged_steps(run_dir: Path) -> float:
+    """The per-iteration means of the finished training episodes' low-level steps, summed: a check that two runs
+    collected the same episodes."""
+    return float(sum(_scalars(run_dir, "low_level_steps")))
+
+
+def _scalar_median(run_dir: Path, tag: str) -> float:
+    """The median over iterations of a TensorBoard scalar (NaN where it was not logged)."""
+    values = _scalars(run_dir, tag)
+    return float(np.median(values)) if values else float("nan")
 
 
 def bench_update(updates: int = 200, seed: int = 0, threads: tuple[int, ...] = (1, 2),
