@@ -275,14 +275,13 @@ class OptionVecEnv(VecEnv):
     def option_names(self) -> list[str]:
         return list(self._names)
 
-    def _next_seed(self, i: int) -> int:
-        """The seed of copy i's next episode (and count it)."""
-        seed = self.seed + i + self.num_envs * self._episodes[i]
-        self._episodes[i] += 1
-        return seed
+    def _seed(self, i: int) -> int:
+        """The seed of copy i's next episode."""
+        return self.seed + i + self.num_envs * self._episodes[i]
 
     def _reset(self, i: int) -> np.ndarray:
-        seed = self._next_seed(i)
+        seed = self._seed(i)
+        self._episodes[i] += 1
         if self.copies is None:
             obs, self._masks[i] = self.workers.reset(i, seed)
             return obs
@@ -320,7 +319,7 @@ class OptionVecEnv(VecEnv):
         idx = torch.as_tensor(actions).detach().reshape(self.num_envs, -1)[:, 0].round().long().cpu().numpy()
         ks = [int(np.clip(k, 0, self.num_options - 1)) for k in idx]
         # the seed each copy's next episode takes if this decision ends its episode (counted only if it does)
-        seeds = [self.seed + i + self.num_envs * self._episodes[i] for i in range(self.num_envs)]
+        seeds = [self._seed(i) for i in range(self.num_envs)]
         if self.copies is None:
             results = self.workers.step(ks, seeds)
         else:
