@@ -212,6 +212,28 @@ def bench_train(steps: int = 3000, seed: int = 0, variants: tuple[str, ...] = tu
     }
 
 
+class _Reference:
+    """Plain robosuite stepping (JOINT_TORQUE, robosuite's own step and reset): timed when made and again at
+    `finish`, whose mean every ratio of a benchmark divides by (the machine drifts)."""
+
+    def __init__(self, seed: int) -> None:
+        import envs
+
+        self.rng = np.random.default_rng(seed)
+        self.env = envs.make("reach", seed=seed, fast=False)
+        self.env.reset(seed=seed)
+        self.before = self.measure()
+
+    def measure(self) -> float:
+        return _rate(_stepper(self.env, self.rng, full=False), 600)
+
+    def finish(self) -> dict[str, Any]:
+        """{"robosuite_steps_per_s": the mean, "robosuite_before_after": both}; closes the env."""
+        after = self.measure()
+        self.env.close()
+        return {"robosuite_steps_per_s": (self.before + after) / 2, "robosuite_before_after": [self.before, after]}
+
+
 def bench_eval(episodes: int = 40, seed: int = 20000, workers: int = 0) -> dict[str, Any]:
     """Evaluation speed, control steps/s start-up included, against plain robosuite stepping in the same run.
 
@@ -220,7 +242,6 @@ def bench_eval(episodes: int = 40, seed: int = 20000, workers: int = 0) -> dict[
     `workers` processes (0: one per core). The reference is taken before and after and averaged; the episodes are
     the same in both modes (`hrl.parallel`), so their steps are too.
     """
-    import envs
     from hrl import api
     from hrl.defaults import resolve_checkpoint
     from hrl.parallel import default_workers
@@ -228,10 +249,7 @@ def bench_eval(episodes: int = 40, seed: int = 20000, workers: int = 0) -> dict[
     n = workers or default_workers()
     if episodes < 1 or n < 1:
         raise UserError("--episodes and --workers must be at least 1")
-    rng = np.random.default_rng(seed)
-    plain = envs.make("reach", seed=seed, fast=False)
-    plain.reset(seed=seed)
-    ref_before = _rate(_stepper(plain, rng, full=False), 600)
+    reference = _Reference(seed)
     rates: dict[str, float] = {}
     for label, w in (("in_process", 1), (f"workers_{n}", n)):
         results: list = []
@@ -241,11 +259,10 @@ def bench_eval(episodes: int = 40, seed: int = 20000, workers: int = 0) -> dict[
         reach = api.evaluate_option("reach", str(resolve_checkpoint("reach", None, False)), episodes, seed,
                                     num_envs=w)
         rates[f"reach_{label}"] = float(reach["steps_per_s"])
-    ref_after = _rate(_stepper(plain, rng, full=False), 600)
-    plain.close()
-    ref = (ref_before + ref_after) / 2
+    ref_d = reference.finish()
+    ref = ref_d["robosuite_steps_per_s"]
     return {
-        "robosuite_steps_per_s": ref, "robosuite_before_after": [ref_before, ref_after],
+        **ref_d,
         "episodes": episodes, "seed": seed, "workers": n,
         "eval_steps_per_s": rates,
         "eval_ratio": {k: v / ref for k, v in rates.items()},
@@ -263,7 +280,6 @@ def bench_manager(iterations: int = 3, seed: int = 0, workers: int = 0) -> dict[
     """
     import tempfile
 
-    import envs
     from hrl import api
     from hrl.defaults import SHIPPED
     from hrl.parallel import default_workers
@@ -271,10 +287,7 @@ def bench_manager(iterations: int = 3, seed: int = 0, workers: int = 0) -> dict[
     n = workers or default_workers()
     if iterations < 1 or n < 1:
         raise UserError("--steps (iterations) and --workers must be at least 1")
-    rng = np.random.default_rng(seed)
-    plain = envs.make("reach", seed=seed, fast=False)
-    plain.reset(seed=seed)
-    ref_before = _rate(_stepper(plain, rng, full=False), 600)
+    reference = _Reference(seed)
     wall: dict[str, float] = {}
     steps: dict[str, float] = {}
     collect: dict[str, float] = {}
@@ -287,11 +300,8 @@ def bench_manager(iterations: int = 3, seed: int = 0, workers: int = 0) -> dict[
             wall[label] = time.perf_counter() - t0
             steps[label] = _logged_steps(Path(tmp))
             collect[label] = _scalar_median(Path(tmp), "Perf/collection_time")
-    ref_after = _rate(_stepper(plain, rng, full=False), 600)
-    plain.close()
-    ref = (ref_before + ref_after) / 2
     return {
-        "robosuite_steps_per_s": ref, "robosuite_before_after": [ref_before, ref_after],
+        **reference.finish(),
         "iterations": iterations, "seed": seed, "workers": n,
         "wall_s": wall, "finished_episode_steps": steps, "collection_s_per_iteration": collect,
         "workers_speedup": wall["in_process"] / wall[f"workers_{n}"],
