@@ -61,6 +61,17 @@ def test_bench_train_rejects_an_unknown_variant(capsys):
     assert "unknown training variants ['warp']" in err and "utd025" in err
 
 
+def test_bench_manager_collects_the_same_episodes_in_workers(tmp_path):
+    """One PPO iteration of the pick_place manager recipe in this process and in 2 workers: the same training
+    episodes (their logged low-level steps), both timed."""
+    out = tmp_path / "manager.json"
+    assert hrl_main(["bench", "manager", "--steps", "1", "--workers", "2", "--json", str(out)]) == 0
+    res = json.loads(out.read_text())
+    steps = res["finished_episode_steps"]
+    assert steps["in_process"] == steps["workers_2"] > 0
+    assert all(v > 0 for v in res["wall_s"].values()) and res["robosuite_steps_per_s"] > 0
+
+
 def test_run_json_lists_the_unplaced_episodes_with_their_options():
     from hrl.episode import EpisodeResult
     from hrl.metrics import summarize
