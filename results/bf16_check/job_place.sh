@@ -1,7 +1,7 @@
 #!/bin/bash
 # Issue 27: the place recipe with the async collector and bfloat16 update products, two training seeds (trial k's
 # reach for seed k, as in hrl reproduce), against trial k's serial float32 place on the same validation episodes;
-# then the same with 1 update every 4 env steps (UTD 0.25, as the reach) instead of 1 every 2.
+# (a UTD 0.25 variant, bf16_utd025.json, was written but not run: the session had no time for it).
 cd "$REPO"
 export PYTHONPATH="$REPO"
 HRL="$VENV/bin/python -m hrl.cli"
@@ -10,7 +10,7 @@ mkdir -p $OUT
 echo '{"sac": {"update_dtype": "bfloat16"}}' > $OUT/bf16.json
 echo '{"sac": {"update_dtype": "bfloat16", "updates_per_step": 0.25, "update_every": 4}}' > $OUT/bf16_utd025.json
 while [ ! -f $OUT/done ]; do sleep 30; done   # after the reach job (one heavy job at a time)
-for variant in bf16 bf16_utd025; do
+for variant in bf16; do
   for s in 0 1; do
     REACH=results/reproduce/trial$s/reach/policy.pt
     RUN=$OUT/place_${variant}_seed$s
