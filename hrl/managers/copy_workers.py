@@ -4,7 +4,7 @@ A manager decision runs a whole option (tens to hundreds of MuJoCo control steps
 process the copies run one after the other on one core; `CopyWorkers` spreads them over `workers` spawned processes
 (copy i in worker i % workers), sends each worker its copies' choices and takes back one `CopyStep` per copy. A
 copy's episodes depend on its own seeds alone (`OptionVecEnv`), and PPO's sampling stays in the learner's process,
-so a run gives the same episodes, and the same manager, with any number of workers (tests/test_manager.py).
+so a run gives the same episodes, and the same manager, with any number of workers (tests/test_parallel.py).
 
 `call` runs other jobs in the workers while the copies wait: the training's validation episodes
 (`hrl.train.manager_eval`), split over the workers between iterations.
@@ -32,7 +32,7 @@ POLL_S: float = 1.0
 
 def _serve(make_copy: Callable[[int], tuple[Any, Sequence[Any]]], indices: list[int], cfg: ManagerEnvConfig,
            conn: Any) -> None:
-    """A worker: build copies `indices`, then answer "reset" and "step" until "close"."""
+    """A worker: build copies `indices`, then answer "reset", "step" and "call" until "close"."""
     try:
         copies = {i: ManagerEnv(*make_copy(i), cfg) for i in indices}
         context: dict[str, Any] = {}
@@ -47,7 +47,6 @@ def _serve(make_copy: Callable[[int], tuple[Any, Sequence[Any]]], indices: list[
                 conn.send(("ok", (copies[i].reset(seed), copy_mask(copies[i]))))
             elif msg[0] == "call":  # a job handed in by a higher layer (a validation evaluation), with this
                 conn.send(("ok", msg[1](context)))  # worker's own context dict to keep what it builds
-
             else:  # ("step", [(i, k, next_seed), ...])
                 conn.send(("ok", [step_copy(copies[i], k, s) for i, k, s in msg[1]]))
     except BaseException as exc:  # noqa: BLE001 - sent back to the learner, which raises it
