@@ -20,6 +20,28 @@ def tiny_config(tmp_path):
     return p
 
 
+def test_snapshots_keep_the_policy_of_their_checkpoint(tmp_path, tiny_config):
+    """--snapshot-every 200 over 300 steps (checkpoints every 100): one snapshot, at step 200, whose actor is
+    ckpt_000000200.pt's, and which acts; a snapshot interval that is not a multiple of the checkpoints' is refused."""
+    import torch
+
+    from hrl.errors import UserError
+    from hrl.train.config import TrainConfig
+
+    run = tmp_path / "run"
+    assert hrl_main(["train-option", "reach", "--recipe", "paper", "--steps", "300", "--run-dir", str(run),
+                     "--config", str(tiny_config), "--snapshot-every", "200"]) == 0
+    snaps = sorted((run / "snapshots").glob("policy_*.pt"))
+    assert [p.name for p in snaps] == ["policy_000000200.pt"]
+    snap = torch.load(snaps[0], weights_only=False)["agent"]["actor"]
+    full = torch.load(run / "ckpt_000000200.pt", weights_only=False)["agent"]["actor"]
+    last = torch.load(run / "ckpt_000000300.pt", weights_only=False)["agent"]["actor"]
+    assert all(torch.equal(snap[k], full[k]) for k in full) and not all(torch.equal(snap[k], last[k]) for k in last)
+    assert ckpt.load_policy(snaps[0], "reach")(np.zeros(52, dtype=np.float32)).shape == (8,)
+    with pytest.raises(UserError, match="multiple of checkpoint_every"):
+        TrainConfig(checkpoint_every=100, snapshot_every=150)
+
+
 def test_training_writes_checkpoint_events_config_and_resumes(tmp_path, tiny_config):
     run = tmp_path / "run"
     assert hrl_main(["train-option", "reach", "--recipe", "paper", "--steps", "200", "--run-dir", str(run), "--config", str(tiny_config)]) == 0

@@ -53,6 +53,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="start every episode from a state of this pool (`hrl record-starts`), drawn by its seed: "
                         "e.g. --task sort_reach with the sort pipeline's reaches among the other objects (fine-tune "
                         "with --init-from)")
+    p.add_argument("--snapshot-every", type=int, default=None, metavar="STEPS",
+                   help="also keep the policy every STEPS env steps (a multiple of the recipe's checkpoint_every, "
+                        "10000) as RUN_DIR/snapshots/policy_<step>.pt, to choose among on validation episodes "
+                        "(default 0: only the last, policy.pt)")
     p.add_argument("--collector", choices=("serial", "async"), default=None,
                    help="default: the recipe's (async for the reach recipe, serial for the others). serial: step "
                         "and update in turn, deterministic, resumes bit for bit; async: a collector process steps "
@@ -93,7 +97,8 @@ def resolve(args: argparse.Namespace):
                      ("success_bonus", args.success_bonus), ("object", args.object),
                      ("num_envs", args.num_envs), ("init_from", args.init_from),
                      ("place_checkpoint", args.place_checkpoint), ("collector", args.collector),
-                     ("task", args.task), ("start_pool", args.start_pool)):
+                     ("task", args.task), ("start_pool", args.start_pool),
+                     ("snapshot_every", args.snapshot_every)):
         if val is not None:
             train_d[key] = val
     if args.without_object:

@@ -33,6 +33,10 @@ class TrainConfig:
     """Env steps between checkpoints (a kill -9 loses at most this many)."""
     keep_checkpoints: int = 2
     """How many of the newest checkpoints to keep in the run folder."""
+    snapshot_every: int = 0
+    """Every this many env steps (a multiple of checkpoint_every) the acting policy is also kept, as
+    `snapshots/policy_<step>.pt` (about 0.3 MB each, never pruned): a run's policies to choose among on validation
+    episodes. 0: none (only the last, policy.pt)."""
     save_buffer: bool = True
     """Checkpoints carry the replay buffer's filled part, so --resume continues with the same data."""
     success_bonus: float = 0.0
@@ -127,6 +131,9 @@ class TrainConfig:
                             "env_process false, or use collector 'serial'")
         if min(self.steps, self.checkpoint_every, self.keep_checkpoints, self.num_envs) < 1:
             raise UserError("steps, checkpoint_every, keep_checkpoints and num_envs must be >= 1")
+        if self.snapshot_every < 0 or self.snapshot_every % self.checkpoint_every:
+            raise UserError(f"snapshot_every ({self.snapshot_every}) must be 0 or a multiple of checkpoint_every "
+                            f"({self.checkpoint_every}): a snapshot is the policy of a checkpoint")
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

@@ -345,7 +345,9 @@ class Trainer:
             self._bar.set_postfix(sps=f"{sps:.0f}", success=f"{self._success():.0%}",
                                   ret=f"{np.mean(self.recent_return) if self.recent_return else 0:.1f}")
         if self.step // cfg.checkpoint_every != prev // cfg.checkpoint_every:
-            self.save()
+            saved = self.save()
+            if cfg.snapshot_every and self.step // cfg.snapshot_every != prev // cfg.snapshot_every:
+                ckpt.export_policy(saved, self.run_dir / "snapshots" / f"policy_{self.step:09d}.pt")
         self._bar.update(self.step - prev)
 
     def _success(self) -> float:
