@@ -48,6 +48,28 @@ def _random_buffer(rng: np.random.Generator) -> Any:
     return buf
 
 
+class _Reference:
+    """Plain robosuite stepping (JOINT_TORQUE, robosuite's own step and reset): timed when made and again at
+    `finish`, whose mean every ratio of a benchmark divides by (the machine drifts)."""
+
+    def __init__(self, seed: int) -> None:
+        import envs
+
+        self.rng = np.random.default_rng(seed)
+        self.env = envs.make("reach", seed=seed, fast=False)
+        self.env.reset(seed=seed)
+        self.before = self.measure()
+
+    def measure(self) -> float:
+        return _rate(_stepper(self.env, self.rng, full=False), 600)
+
+    def finish(self) -> dict[str, Any]:
+        """{"robosuite_steps_per_s": the mean, "robosuite_before_after": both}; closes the env."""
+        after = self.measure()
+        self.env.close()
+        return {"robosuite_steps_per_s": (self.before + after) / 2, "robosuite_before_after": [self.before, after]}
+
+
 def bench_sim(steps: int = 1500, vec_sizes: tuple[int, ...] = (1, 2, 4), seed: int = 0) -> dict[str, Any]:
     """Control steps/s of: robosuite (reference), our env, the physics limit, and vector envs."""
     import envs
@@ -152,10 +174,8 @@ def bench_train(steps: int = 3000, seed: int = 0, variants: tuple[str, ...] = tu
     unknown = sorted(set(variants) - set(TRAIN_VARIANTS))
     if unknown:
         raise UserError(f"unknown training variants {unknown}; choose from {', '.join(TRAIN_VARIANTS)}")
-    rng = np.random.default_rng(seed)
-    plain = envs.make("reach", seed=seed, fast=False)
-    plain.reset(seed=seed)
-    ref_before = _rate(_stepper(plain, rng, full=False), 600)
+    reference = _Reference(seed)
+    rng = reference.rng  # the rest draws from the same stream, after the reference's first measurement
     fast = envs.make("reach", seed=seed)
     fast.reset(seed=seed)
     ours = _rate(_stepper(fast, rng, full=True), 1500)
@@ -193,11 +213,10 @@ def bench_train(steps: int = 3000, seed: int = 0, variants: tuple[str, ...] = tu
     import torch
 
     torch.set_num_threads(1)  # the 2-thread variant set it process-wide; measure the reference as before
-    ref_after = _rate(_stepper(plain, rng, full=False), 600)
-    ref = (ref_before + ref_after) / 2
+    ref_d = reference.finish()
+    ref = ref_d["robosuite_steps_per_s"]
     return {
-        "robosuite_steps_per_s": ref,
-        "robosuite_before_after": [ref_before, ref_after],
+        **ref_d,
         "env_steps_per_s": ours, "env_ratio": ours / ref,
         "sac_updates_per_s": ups, "sac_updates_ratio": ups / ref,
         "train_steps_per_s": e2e,
@@ -210,28 +229,6 @@ def bench_train(steps: int = 3000, seed: int = 0, variants: tuple[str, ...] = tu
                         "steps in a worker process while the learner updates; async: a collector process acts "
                         "with the newest weights while the learner updates (start-up included in the time)",
     }
-
-
-class _Reference:
-    """Plain robosuite stepping (JOINT_TORQUE, robosuite's own step and reset): timed when made and again at
-    `finish`, whose mean every ratio of a benchmark divides by (the machine drifts)."""
-
-    def __init__(self, seed: int) -> None:
-        import envs
-
-        self.rng = np.random.default_rng(seed)
-        self.env = envs.make("reach", seed=seed, fast=False)
-        self.env.reset(seed=seed)
-        self.before = self.measure()
-
-    def measure(self) -> float:
-        return _rate(_stepper(self.env, self.rng, full=False), 600)
-
-    def finish(self) -> dict[str, Any]:
-        """{"robosuite_steps_per_s": the mean, "robosuite_before_after": both}; closes the env."""
-        after = self.measure()
-        self.env.close()
-        return {"robosuite_steps_per_s": (self.before + after) / 2, "robosuite_before_after": [self.before, after]}
 
 
 def bench_eval(episodes: int = 40, seed: int = 20000, workers: int = 0) -> dict[str, Any]:
