@@ -128,14 +128,19 @@ _POLICY_KEYS = ("config", "dims", "actor", "obs_rms")
 
 def export_policy(src: str | Path, dst: str | Path) -> Path:
     """Write the acting part of a training checkpoint (actor, obs normalizer, config): ~0.3 MB."""
-    state = load(src)
+    return save_policy(load(src), dst, Path(src).name)
+
+
+def save_policy(state: dict[str, Any], dst: str | Path, source: str) -> Path:
+    """Write the acting part of a checkpoint state (as `Trainer.state` builds it) to `dst`; `source` names the
+    checkpoint it is the policy of."""
     small = {
         "kind": "policy",
         "agent": {k: state["agent"][k] for k in _POLICY_KEYS},
         "obs_layout": state.get("obs_layout"),
         "train_config": state.get("train_config"),
         "step": state.get("step"),
-        "source": Path(src).name,
+        "source": source,
     }
     return save(dst, small)
 

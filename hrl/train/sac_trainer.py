@@ -347,7 +347,10 @@ class Trainer:
         if self.step // cfg.checkpoint_every != prev // cfg.checkpoint_every:
             saved = self.save()
             if cfg.snapshot_every and self.step // cfg.snapshot_every != prev // cfg.snapshot_every:
-                ckpt.export_policy(saved, self.run_dir / "snapshots" / f"policy_{self.step:09d}.pt")
+                # from the agent in memory: reading back the checkpoint would read its replay buffer too
+                agent = {"agent": self.agent.state_dict(), "obs_layout": ckpt.layout_record(),
+                         "train_config": cfg.to_dict(), "step": self.step}
+                ckpt.save_policy(agent, self.run_dir / "snapshots" / f"policy_{self.step:09d}.pt", saved.name)
         self._bar.update(self.step - prev)
 
     def _success(self) -> float:
