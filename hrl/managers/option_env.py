@@ -227,6 +227,30 @@ def copy_mask(copy: ManagerEnv) -> Optional[np.ndarray]:
     return copy.can_start() if copy.cfg.mask_invalid else None
 
 
+class LocalCopies:
+    """The copies in this process, behind the interface of `hrl.managers.copy_workers.CopyWorkers` (num_envs,
+    option_names, cfg, multi, reset, step, close), stepped one after the other."""
+
+    def __init__(self, copies: Sequence[ManagerEnv]) -> None:
+        if not copies:
+            raise ValueError("OptionVecEnv needs at least one ManagerEnv")
+        names = copies[0].option_names
+        if any(c.option_names != names for c in copies):
+            raise ValueError("all copies must have the same options in the same order")
+        self.copies = list(copies)
+        self.num_envs, self.option_names = len(copies), list(names)
+        self.cfg, self.multi = copies[0].cfg, copies[0].multi
+
+    def reset(self, i: int, seed: int) -> tuple[np.ndarray, Optional[np.ndarray]]:
+        return self.copies[i].reset(seed), copy_mask(self.copies[i])
+
+    def step(self, ks: Sequence[int], next_seeds: Sequence[int]) -> list[CopyStep]:
+        return [step_copy(c, k, s) for c, k, s in zip(self.copies, ks, next_seeds)]
+
+    def close(self) -> None:
+        pass
+
+
 class OptionVecEnv(VecEnv):
     """N `ManagerEnv`s behind rsl-rl's `VecEnv` contract, on the CPU: in this process, stepped one after the other,
     or in worker processes (`hrl.managers.copy_workers.CopyWorkers`), stepped at once. Both give the same episodes.
@@ -236,23 +260,15 @@ class OptionVecEnv(VecEnv):
     """
 
     def __init__(self, copies: Any, seed: int = 0, device: str = "cpu") -> None:
+        local = isinstance(copies, (list, tuple))
+        self._backend: Any = LocalCopies(copies) if local else copies
         #: the copies in this process (a list of ManagerEnv), or None when `workers` holds them
-        self.copies: Optional[list[ManagerEnv]] = None
-        self.workers: Any = None
-        if isinstance(copies, (list, tuple)):
-            if not copies:
-                raise ValueError("OptionVecEnv needs at least one ManagerEnv")
-            names = copies[0].option_names
-            if any(c.option_names != names for c in copies):
-                raise ValueError("all copies must have the same options in the same order")
-            self.copies = list(copies)
-            self.num_envs = len(copies)
-            """Number of copies N."""
-            self._names, self.cfg, self.multi = list(names), copies[0].cfg, copies[0].multi
-        else:  # a CopyWorkers
-            self.workers = copies
-            self.num_envs = copies.num_envs
-            self._names, self.cfg, self.multi = list(copies.option_names), copies.cfg, copies.multi
+        self.copies: Optional[list[ManagerEnv]] = self._backend.copies if local else None
+        #: the `CopyWorkers` that hold the copies, or None in this process
+        self.workers: Any = None if local else copies
+        self.num_envs = self._backend.num_envs
+        """Number of copies N."""
+        self._names, self.cfg, self.multi = list(self._backend.option_names), self._backend.cfg, self._backend.multi
         """cfg: the env config (rsl-rl's logger stores it); multi: a multi-object task."""
         self.num_options = len(self._names)
         """K: the number of options to choose from."""
@@ -282,11 +298,7 @@ class OptionVecEnv(VecEnv):
     def _reset(self, i: int) -> np.ndarray:
         seed = self._seed(i)
         self._episodes[i] += 1
-        if self.copies is None:
-            obs, self._masks[i] = self.workers.reset(i, seed)
-            return obs
-        obs = self.copies[i].reset(seed)
-        self._masks[i] = copy_mask(self.copies[i])
+        obs, self._masks[i] = self._backend.reset(i, seed)
         return obs
 
     def _observations(self) -> TensorDict:
@@ -302,8 +314,7 @@ class OptionVecEnv(VecEnv):
 
     def close(self) -> None:
         """Stop the worker processes, if any."""
-        if self.workers is not None:
-            self.workers.close()
+        self._backend.close()
 
     def step(self, actions: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
         """Run each copy's chosen option to its end.
@@ -320,10 +331,7 @@ class OptionVecEnv(VecEnv):
         ks = [int(np.clip(k, 0, self.num_options - 1)) for k in idx]
         # the seed each copy's next episode takes if this decision ends its episode (counted only if it does)
         seeds = [self._seed(i) for i in range(self.num_envs)]
-        if self.copies is None:
-            results = self.workers.step(ks, seeds)
-        else:
-            results = [step_copy(c, k, s) for c, k, s in zip(self.copies, ks, seeds)]
+        results = self._backend.step(ks, seeds)
         rewards = np.array([r.reward for r in results], dtype=np.float32)
         dones = np.array([r.done for r in results], dtype=bool)
         time_outs = np.array([r.time_out for r in results], dtype=bool)
