@@ -29,11 +29,24 @@ class Job(Protocol):
     def __call__(self, index: int) -> Any: ...
 
 
+def error_message(exc: BaseException) -> tuple[bool, str, str]:
+    """What a worker sends back for an error: (is it a UserError, its text, its traceback)."""
+    return isinstance(exc, UserError), str(exc), traceback.format_exc()
+
+
+def raise_worker_error(user: bool, text: str, tb: str, where: str) -> None:
+    """Raise a worker's error (`error_message`) here: a UserError as itself, anything else as a RuntimeError that
+    says `where` it happened and carries the worker's traceback."""
+    if user:
+        raise UserError(text)
+    raise RuntimeError(f"a worker process failed while {where}: {text}\n--- worker traceback ---\n{tb}")
+
+
 def _worker(make: Callable[[], Job], tasks: Any, results: Any) -> None:
     try:
         job = make()
     except BaseException as exc:  # noqa: BLE001 - sent back to the parent, which raises it
-        results.put(("error", -1, isinstance(exc, UserError), str(exc), traceback.format_exc()))
+        results.put(("error", -1, *error_message(exc)))
         return
     try:
         while True:
@@ -43,7 +56,7 @@ def _worker(make: Callable[[], Job], tasks: Any, results: Any) -> None:
             try:
                 results.put(("ok", i, job(i)))
             except BaseException as exc:  # noqa: BLE001
-                results.put(("error", i, isinstance(exc, UserError), str(exc), traceback.format_exc()))
+                results.put(("error", i, *error_message(exc)))
                 return
     finally:
         close = getattr(job, "close", None)
@@ -105,10 +118,7 @@ def map_in_workers(make: Callable[[], Job], n_items: int, workers: int,
                 continue
             if msg[0] == "error":
                 _, i, user, text, tb = msg
-                if user:
-                    raise UserError(text)
-                where = "setting up" if i < 0 else f"job {i}"
-                raise RuntimeError(f"a worker process failed while {where}: {text}\n--- worker traceback ---\n{tb}")
+                raise_worker_error(user, text, tb, "setting up" if i < 0 else f"job {i}")
             _, i, res = msg
             out[i] = res
             done += 1

@@ -17,14 +17,12 @@ traceback; a worker that dies is named with its exit code.
 from __future__ import annotations
 
 import multiprocessing as mp
-import traceback
 from typing import Any, Callable, Optional, Sequence
 
 import numpy as np
 
-from hrl.errors import UserError
 from hrl.managers.option_env import CopyStep, ManagerEnv, ManagerEnvConfig, copy_mask, step_copy
-from hrl.parallel import one_thread_env
+from hrl.parallel import error_message, one_thread_env, raise_worker_error
 
 #: Seconds to wait for a worker's answer before checking that it is alive.
 POLL_S: float = 1.0
@@ -50,7 +48,7 @@ def _serve(make_copy: Callable[[int], tuple[Any, Sequence[Any]]], indices: list[
             else:  # ("step", [(i, k, next_seed), ...])
                 conn.send(("ok", [step_copy(copies[i], k, s) for i, k, s in msg[1]]))
     except BaseException as exc:  # noqa: BLE001 - sent back to the learner, which raises it
-        conn.send(("error", isinstance(exc, UserError), str(exc), traceback.format_exc()))
+        conn.send(("error", *error_message(exc)))
     finally:
         conn.close()
 
@@ -106,10 +104,7 @@ class CopyWorkers:
                                    "to see the error in this process")
         msg = conn.recv()
         if msg[0] == "error":
-            _, user, text, tb = msg
-            if user:
-                raise UserError(text)
-            raise RuntimeError(f"manager-env worker {w} failed: {text}\n--- worker traceback ---\n{tb}")
+            raise_worker_error(*msg[1:], f"running manager-env worker {w}")
         return msg[1]
 
     def reset(self, i: int, seed: int) -> tuple[np.ndarray, Optional[np.ndarray]]:
