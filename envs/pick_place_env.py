@@ -550,6 +550,9 @@ class PickPlaceEnv(gym.Env):
         truncated = (not terminated) and self._t >= self.horizon
         self._needs_reset = terminated or truncated
         self.last_obs, self.last_info = obs, info
+        #: Whether the latest step cut the episode at the horizon without meeting the termination set
+        #: (`envs.replay_starts` keeps such episodes' starts).
+        self.last_truncated = bool(truncated)
         return obs, float(sum(terms.values())), bool(terminated), bool(truncated), info
 
     def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
@@ -587,6 +590,7 @@ class PickPlaceEnv(gym.Env):
             )
         self._t = 0
         self._needs_reset = False
+        self.last_truncated = False
         self._mark_start()  # where the start-state producer left the hand
         #: P_pick (3,), m, where the episode starts (after the start-state producer): a fixed reference for a
         #: goal that must not move with the object, such as a lift's (docs/EXTENDING.md).

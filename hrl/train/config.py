@@ -75,6 +75,12 @@ class TrainConfig:
     """A start pool (`envs.start_pool`, `hrl record-starts`): every training episode starts from one of its states,
     drawn by the episode seed (a pipeline's own starts, e.g. the sort pipeline's reaches among the other objects),
     instead of home (reach) or the reach and grasp of Algorithm 1 (place). None: those."""
+    replay_failed: float = 0.0
+    """The probability that a training episode starts again where an earlier one failed (cut at the horizon
+    without meeting Eq. 20/21; `envs.replay_starts`): more practice on the rare starts that fail. 0 (the
+    default of the paper's SAC): every start is fresh."""
+    replay_capacity: int = 500
+    """With replay_failed > 0: how many failed starts each env keeps (the oldest go first)."""
     demo_steps: int = 0
     """Env steps of the scripted controller (`options.ScriptedReach` / `ScriptedPlace`), with action
     noise, put into the replay buffer before learning starts (learning from demonstrations). 0 = none:
@@ -129,6 +135,10 @@ class TrainConfig:
         if self.collector == "async" and (self.num_envs != 1 or self.env_process):
             raise UserError("collector 'async' steps one env in its own process: set num_envs 1 and "
                             "env_process false, or use collector 'serial'")
+        if not 0.0 <= self.replay_failed < 1.0:
+            raise UserError(f"replay_failed must be a probability in [0, 1), got {self.replay_failed}")
+        if self.replay_capacity < 1:
+            raise UserError(f"replay_capacity must be >= 1, got {self.replay_capacity}")
         if min(self.steps, self.checkpoint_every, self.keep_checkpoints, self.num_envs) < 1:
             raise UserError("steps, checkpoint_every, keep_checkpoints and num_envs must be >= 1")
         if self.snapshot_every < 0 or self.snapshot_every % self.checkpoint_every:

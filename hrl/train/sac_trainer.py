@@ -49,6 +49,10 @@ def option_env_kwargs(cfg: TrainConfig) -> dict[str, Any]:
         from envs.start_pool import PooledStart
 
         kw["start_state"] = PooledStart(cfg.start_pool)
+    if cfg.replay_failed > 0:  # around whichever start the episodes would have
+        from envs.replay_starts import ReplayFailedStarts
+
+        kw["start_state"] = ReplayFailedStarts(cfg.replay_failed, cfg.replay_capacity, inner=kw.get("start_state"))
     return kw
 
 
