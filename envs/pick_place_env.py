@@ -599,6 +599,8 @@ class PickPlaceEnv(gym.Env):
         self._up_start: np.ndarray = self.object_ups()
         obs = self.observe()
         info = self._info(obs)
+        if hasattr(self._start_state, "replayed"):  # a producer that restarts earlier episodes says when it did
+            info["replayed_start"] = bool(self._start_state.replayed)
         #: The latest observation and info, for option runners that start mid-episode.
         self.last_obs, self.last_info = obs, info
         return obs, info

@@ -35,6 +35,8 @@ class ReplayFailedStarts:
         #: (robosuite's flattened state, object name, gripper command) per failed start, oldest first
         self.failed: deque[tuple[Any, str, Any]] = deque(maxlen=int(capacity))
         self._current: Optional[tuple[Any, str, Any]] = None
+        #: Whether the latest reset restored a failed start (the env's reset info `replayed_start`), and how many did.
+        self.replayed = False
         self.replays = 0
 
     def _previous_failed(self, env: "PickPlaceEnv") -> bool:
@@ -45,7 +47,7 @@ class ReplayFailedStarts:
         if self._current is not None and self._previous_failed(env):
             self.failed.append(self._current)
         self._current = None
-        replay = bool(self.failed) and float(env.np_random.random()) < self.p
+        replay = self.replayed = bool(self.failed) and float(env.np_random.random()) < self.p
         if replay:
             i = int(env.np_random.integers(len(self.failed)))
             start = self.failed[i]

@@ -67,3 +67,20 @@ def test_replay_failed_config_wraps_the_training_start() -> None:
     for bad in ({"replay_failed": 1.0}, {"replay_failed": -0.1}, {"replay_capacity": 0}):
         with pytest.raises(UserError, match="replay_"):
             TrainConfig(option="reach", **bad)
+
+
+@pytest.mark.parametrize("collector", ["serial", "async"])
+def test_training_counts_its_replayed_starts(tmp_path, collector) -> None:
+    """Random warm-up actions never reach, so every 300-step episode is cut at the horizon and kept: of the two
+    episodes after the first, each restarts a kept one with probability 0.9, drawn by the env's generator, the same
+    draws under either collector."""
+    from hrl.sac import SACConfig
+    from hrl.train.config import TrainConfig
+    from hrl.train.sac_trainer import Trainer
+
+    cfg = TrainConfig(steps=700, checkpoint_every=700, log_every=100, replay_failed=0.9, collector=collector)
+    tr = Trainer(cfg, SACConfig(learning_starts=10_000, batch_size=16, hidden=(16, 16), torch_threads=1),
+                 tmp_path / collector)
+    assert tr.train() == 0
+    assert tr.episode == 2 and tr.recent_success.count(1.0) == 0
+    assert tr.replays == 2

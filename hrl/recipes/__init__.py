@@ -82,6 +82,8 @@ def beyond_paper(train: Mapping[str, Any], sac: Mapping[str, Any]) -> list[str]:
         out.append(f"behaviour cloning on the demonstrations (weight {sac['bc_weight']:g})")
     if train.get("after_drop"):
         out.append(f"{train['after_drop']:.0%} of episodes start after a drop")
+    if train.get("replay_failed"):
+        out.append(f"{train['replay_failed']:.0%} of episodes restart where an earlier one failed")
     if train.get("init_from"):
         out.append("fine-tuned from a trained checkpoint")
     if train.get("option") == "place" and train.get("place_with_object", True):

@@ -44,7 +44,7 @@ class Chunk:
     Arrays: obs and next_obs (n, obs_dim) float32 (next_obs is the true last observation where an episode
     ended), actions (n, act_dim) float32 in [-1, 1], rewards (n,) with the success bonus added, terminated and
     truncated (n,) bool. `ends`: (success, return, length) per finished episode, in order. `version`: the learner
-    update count of the weights that acted (-1: the random warm-up).
+    update count of the weights that acted (-1: the random warm-up). `replays`: see the field.
     """
 
     obs: np.ndarray
@@ -55,9 +55,21 @@ class Chunk:
     truncated: np.ndarray
     ends: list[tuple[bool, float, int]] = field(default_factory=list)
     version: int = -1
+    replays: int = 0
+    """Episodes started in this chunk that restart an earlier failed one (`TrainConfig.replay_failed`)."""
 
     def __len__(self) -> int:
         return len(self.rewards)
+
+
+def replayed_starts(info: dict[str, Any], done: Any = None) -> int:
+    """How many of a vector env's resets in this step restored a failed start (reset info `replayed_start`,
+    `envs.replay_starts`), among the envs where `done` (default: all)."""
+    flags = info.get("replayed_start")
+    if flags is None:
+        return 0
+    flags = np.asarray(flags, dtype=bool)
+    return int(flags.sum() if done is None else flags[np.asarray(done, dtype=bool)].sum())
 
 
 class SharedWeights:
@@ -134,6 +146,7 @@ def _collect_loop(cfg: Any, sac: Any, dims: tuple[int, int], start: tuple[int, i
             n = min(sac.update_every - step % sac.update_every, cfg.steps - step)
             rows: list[tuple] = []
             ends: list[tuple[bool, float, int]] = []
+            replays = 0
             if step + n > sac.learning_starts or cfg.init_from:
                 have = weights.pull(actor, rms, have)
             for _ in range(n):
@@ -152,11 +165,12 @@ def _collect_loop(cfg: Any, sac: Any, dims: tuple[int, int], start: tuple[int, i
                 ret, length = ret + float(r[0]), length + 1
                 if term[0] or trunc[0]:
                     ends.append((bool(term[0]), ret, length))
+                    replays += replayed_starts(info)
                     ret, length = 0.0, 0
                 obs, step = next_obs, step + 1
             o, a_, r_, nx, te, tr = zip(*rows)
             out.put(("chunk", Chunk(np.stack(o), np.stack(a_), np.asarray(r_), np.stack(nx), np.asarray(te),
-                                    np.asarray(tr), ends, have if step > sac.learning_starts else -1)))
+                                    np.asarray(tr), ends, have if step > sac.learning_starts else -1, replays)))
     finally:
         env.close()
 

@@ -19,6 +19,7 @@ from hrl.runlock import RunLock, refuse_existing_run
 from hrl.progress import progress
 from hrl.sac import NonFiniteLossError, ReplayBuffer, SACAgent, SACConfig
 from hrl.train import checkpoint as ckpt
+from hrl.train.collector import replayed_starts
 from hrl.train.config import TrainConfig
 from hrl.train.producers import AfterDrop, ReachThenGrasp
 
@@ -113,6 +114,8 @@ class Trainer:
         self.episode = 0
         self.recent_success: deque[float] = deque(maxlen=20)
         self.recent_return: deque[float] = deque(maxlen=20)
+        #: training episodes that restarted a failed one (`TrainConfig.replay_failed`); not kept over a resume
+        self.replays = 0
         self.curve: list[dict[str, float]] = []
         self._lag: Optional[int] = None
         newest = ckpt.newest(self.run_dir) if resume else None
@@ -282,6 +285,7 @@ class Trainer:
             for i in np.flatnonzero(done):
                 self._end_episode(bool(terminated[i]), float(ep_ret[i]), int(ep_len[i]))
                 ep_ret[i], ep_len[i] = 0.0, 0
+            self.replays += replayed_starts(info, done)
             obs = next_obs
             self._tick(prev, losses)
 
@@ -311,6 +315,7 @@ class Trainer:
                 prev, self.step = self.step, self.step + len(chunk)
                 for success, ret, length in chunk.ends:
                     self._end_episode(success, ret, length)
+                self.replays += chunk.replays
                 losses = self._update(prev)
                 col.done_with_chunk(self.agent)  # the weights and the observation statistics, as they are now
                 if chunk.version >= 0:
@@ -372,6 +377,8 @@ class Trainer:
         for k, v in losses.items():
             self.writer.add_scalar(k, v, self.step)
         self.writer.add_scalar("charts/success_rate_20", self._success(), self.step)
+        if self.cfg.replay_failed > 0:
+            self.writer.add_scalar("charts/replayed_starts", self.replays, self.step)
         self.writer.add_scalar("perf/env_steps_per_s", sps, self.step)
         self.writer.add_scalar("perf/updates_per_s", ups, self.step)
         if self._lag is not None:  # collector "async": learner updates since the acting weights were published
