@@ -11,7 +11,7 @@ from envs.scripted import grasp_action
 from envs.start_states import CLOSED_WIDTH, GRASP_STEPS
 from envs.tasks import HOLD_GRIPPER
 from options.base import Option, Reason
-from options.policies import CarryOver, DescentGuard, Policy, ScriptedRetreat, WideTurn
+from options.policies import CarryOver, DescentGuard, Policy, ScriptedRetreat, StallGuard, WideTurn
 from options.predicates import place_done, reach_done
 
 _P_PLACE = OBS_LAYOUT["p_place"]
@@ -35,6 +35,10 @@ class _PolicyOption(Option):
         """The policy to run in front of `self.policy` in a multi-object `task`, or None to run it alone."""
         return None
 
+    def guards(self, task: Any) -> Optional[Policy]:
+        """The policy to run in front of `self.policy` in `task`: `among_others` among several objects, else None."""
+        return self.among_others(task) if getattr(task, "multi_object", False) else None
+
     def start(self, env: Any) -> None:
         if self.policy is None:
             raise NoPolicyError(
@@ -42,7 +46,7 @@ class _PolicyOption(Option):
                 f"pass its checkpoint, or pass policy=Scripted{self.name.capitalize()}() for the scripted fallback"
             )
         task = getattr(env, "task", None)
-        self._front = self.among_others(task) if getattr(task, "multi_object", False) else None
+        self._front = self.guards(task)
         for part in (self.policy, self._front):  # the front part may hand over to the policy: both bound
             bind = getattr(part, "bind", None)
             if bind is not None:
@@ -82,6 +86,13 @@ class ReachOption(_PolicyOption):
         if limits is not None:
             front = DescentGuard(front or self.policy, limits)
         return front
+
+    def guards(self, task: Any) -> Optional[Policy]:
+        """In a task with `stall_guard`, alone or among others: the scripted reach finishing a reach that has stalled
+        (`options.policies.StallGuard`), around what `among_others` puts in front."""
+        front = super().guards(task)
+        stall = getattr(task, "stall_guard", None)
+        return front if stall is None else StallGuard(front or self.policy, stall)
 
     def termination(self, obs: np.ndarray, info: Mapping[str, Any]) -> Optional[Reason]:
         return Reason.SUCCESS if reach_done(obs[P_EE], obs[P_PICK]) else None  # Eq. 20
@@ -224,7 +235,9 @@ def _register() -> None:
 
     register_option(OptionSpec(
         "reach", lambda p: ReachOption(_scripted_or(p, ScriptedReach)), trained=True, object_parameterized=True,
-        flags=(Flag("reach_eq20", succeeded, "reach", "the reach option ended in Eq. 20"),),
+        flags=(Flag("reach_eq20", succeeded, "reach", "the reach option ended in Eq. 20"),
+               Flag("reach_scripted", lambda r: r.scripted_finish, "scripted finish",
+                    "a reach was finished by the scripted reach (the task's stall_guard or descent_guard)")),
         description="move the grip site to the object's grasp point P_pick (SAC; terminates on Eq. 20)"))
     register_option(OptionSpec(
         "grasp", lambda p: GraspOption(),

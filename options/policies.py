@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections import deque
 from typing import Any, Callable, Optional, Protocol
 
 import numpy as np
@@ -100,6 +101,50 @@ class WideTurn(ChosenAtStart):
 
     def choose(self, env: Any) -> Policy:
         return self.scripted if self.wide(env) else self.policy
+
+
+class StallGuard:
+    """`policy` reaches until it stalls, and from there the scripted reach (`ScriptedReach`) finishes: after
+    `limits.after` steps, short of Eq. 20, with the grip site no nearer P_pick by `limits.progress` than
+    `limits.window` steps before (`envs.tasks.StallLimits`, the task's `stall_guard`). The hand stays with the
+    scripted reach to the option's end (`handed`, at step `handed_at`).
+
+    The trained reach's failures from home are stalls: the hand resting on a bin wall beside a bread in a corner or
+    on a cereal box's top, turned 20-60 degrees from the grasp yaw, 2-3 cm above P_pick, until the option's 300 steps
+    run out (docs/EXPERIMENTS.md, "A scripted finish for a stalled reach"). The scripted reach rises to its hover
+    height when it is off P_pick, turns to the grasp yaw and comes down.
+    """
+
+    def __init__(self, policy: Policy, limits: Any) -> None:
+        """`limits`: the task's `stall_guard` (`envs.tasks.StallLimits`: window and after in steps, progress in m)."""
+        self.policy, self.limits = policy, limits
+        self.scripted = ScriptedReach()
+        self.handed, self.handed_at, self._t = False, 0, 0
+        self._dist: deque[float] = deque(maxlen=limits.window + 1)
+
+    def bind(self, env: Any) -> None:
+        self.handed, self.handed_at, self._t = False, 0, 0
+        self._dist.clear()
+        for part in (self.policy, self.scripted):
+            bind = getattr(part, "bind", None)
+            if bind is not None:
+                bind(env)
+
+    def stalled(self, obs: np.ndarray) -> bool:
+        """Record this step's distance to P_pick (m) and say whether the reach has stalled (see the class)."""
+        from envs.layout import P_EE, P_PICK
+        from envs.predicates import reach_done
+
+        self._t += 1
+        self._dist.append(float(np.linalg.norm(obs[P_EE] - obs[P_PICK])))
+        lim = self.limits
+        return (self._t > lim.after and len(self._dist) > lim.window
+                and self._dist[0] - self._dist[-1] < lim.progress and not reach_done(obs[P_EE], obs[P_PICK]))
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        if not self.handed and self.stalled(obs):
+            self.handed, self.handed_at = True, self._t
+        return self.scripted(obs) if self.handed else self.policy(obs)
 
 
 class DescentGuard:

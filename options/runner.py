@@ -23,6 +23,9 @@ class OptionResult:
     terminated: bool = False  # the env episode terminated during the option
     truncated: bool = False  # the env episode hit its horizon during the option
     object: Optional[str] = None  # the object it acted on, where a multi-object task's manager chose one
+    scripted_finish: bool = False
+    """The scripted part of the option's policy finished it (`options.policies.StallGuard` or `DescentGuard` handed
+    over)."""
     parts: tuple["OptionResult", ...] = ()
     """A compound option's parts as they ran (`options.sequence.SequenceOption.trace`): name, reason and steps each;
     their obs and info are the compound's last."""
@@ -71,4 +74,7 @@ def run_option(
         if reason is None and (terminated or truncated):
             reason = Reason.TIMEOUT  # the env's episode ended under the option (see `terminated`, `truncated`)
     parts = tuple(OptionResult(name, Reason(why), n, 0.0, obs, info) for name, why, n in getattr(option, "trace", ()))
-    return OptionResult(option.name, reason, steps, ret, obs, info, terminated, truncated, parts=parts)
+    runs = getattr(option, "runs", None)
+    scripted = bool(getattr(runs(), "handed", False)) if runs is not None else False
+    return OptionResult(option.name, reason, steps, ret, obs, info, terminated, truncated, scripted_finish=scripted,
+                        parts=parts)

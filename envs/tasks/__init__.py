@@ -101,6 +101,17 @@ class DescentLimits:
 
 
 @dataclass(frozen=True)
+class StallLimits:
+    """When a reach whose policy has stalled hands over to the scripted reach (`Task.stall_guard`,
+    `options.policies.StallGuard`): after `after` control steps, the hand short of Eq. 20 and no nearer P_pick by
+    `progress` (m) than `window` steps before."""
+
+    window: int
+    progress: float
+    after: int
+
+
+@dataclass(frozen=True)
 class Task:
     """One task, as data.
 
@@ -127,6 +138,7 @@ class Task:
         carry_clearance: among several objects, the carry over the others (m; see the field).
         wide_turn: among several objects, the turn past which reach runs scripted (rad; see the field).
         descent_guard: among several objects, where reach hands over to the scripted reach (see the field).
+        stall_guard: when a reach whose policy has stalled hands over to the scripted reach (see the field).
         shipped: the trained option policies `hrl run --task` uses by default, as option -> file in hrl/assets (None
             for an option: its scripted controller); None: the PickPlace family's (`hrl.defaults.SHIPPED`).
     """
@@ -159,6 +171,9 @@ class Task:
     descent_guard: Optional[DescentLimits] = None
     """Among several objects, a reach whose hand comes down near P_pick off it (`DescentLimits`) is finished by the
     scripted reach (`options.policies.DescentGuard`); None: the policy reaches to the end."""
+    stall_guard: Optional[StallLimits] = None
+    """A reach whose policy has stalled short of Eq. 20 (`StallLimits`) is finished by the scripted reach
+    (`options.policies.StallGuard`), in any task; None: the policy reaches to the end of the option's budget."""
 
     def __post_init__(self) -> None:
         if self.start not in STARTS:

@@ -7,7 +7,7 @@ import math
 from typing import Optional
 
 from envs.tasks import (ALL_OBJECTS, HOLD_GRIPPER, PICK_PLACE_HORIZON, SORT_STEPS_PER_OBJECT, HORIZON, DescentLimits,
-                        Task, all_placed, eq20, eq21, goal_pick, goal_pick_then_place, goal_place, on_info,
+                        StallLimits, Task, all_placed, eq20, eq21, goal_pick, goal_pick_then_place, goal_place, on_info,
                         register_task, selected_placed)
 
 #: The fixed manager's order in `sort`: the cereal first (the tallest box, the one most often knocked over by the
@@ -28,6 +28,12 @@ SORT_WIDE_TURN: float = math.radians(60.0)
 SORT_DESCENT_GUARD: DescentLimits = DescentLimits(height=0.06, lateral=0.015, yaw=math.radians(20.0))
 
 
+#: In pick_place, a reach that after 100 steps is short of Eq. 20 and no nearer P_pick by 5 mm than 30 steps before is
+#: finished by the scripted reach (`Task.stall_guard`); chosen on validation episodes (reset seeds 1e9 + 0..999):
+#: docs/EXPERIMENTS.md, "A scripted finish for a stalled reach".
+PICK_PLACE_STALL_GUARD: StallLimits = StallLimits(window=30, progress=0.005, after=100)
+
+
 def sort_task(objects: tuple[str, ...] = ALL_OBJECTS) -> Task:
     """robosuite's PickPlace with `objects` in the left bin at once; success: every one in its own bin."""
     return Task(
@@ -41,9 +47,14 @@ def sort_task(objects: tuple[str, ...] = ALL_OBJECTS) -> Task:
 
 
 register_task(Task("pick_place", None, "home", goal_pick_then_place, on_info("object_placed"), selected_placed,
-                   PICK_PLACE_HORIZON,
+                   PICK_PLACE_HORIZON, stall_guard=PICK_PLACE_STALL_GUARD,
                    description="reach, grasp, place and release one object; terminates when it is placed (in its "
-                               "quarter, out of the hand, at rest)"))
+                               "quarter, out of the hand, at rest); a reach that stalls is finished by the scripted "
+                               "reach"))
+register_task(Task("pick_place_sac", None, "home", goal_pick_then_place, on_info("object_placed"), selected_placed,
+                   PICK_PLACE_HORIZON,
+                   description="pick_place with the trained reach to the end of every reach, as the paper runs it: no "
+                               "scripted finish when it stalls"))
 def reach_task(name: str, objects: Optional[tuple[str, ...]], description: str) -> Task:
     """A trained reach's task: goal P_pick, terminates on Eq. 20, 300 steps from home."""
     return Task(name, objects, "home", goal_pick, on_info("reach_eq20"), eq20, HORIZON, options=("reach",),
