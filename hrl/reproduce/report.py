@@ -274,7 +274,10 @@ def render(res: dict[str, Any], fig_dir: Optional[Path] = None, fig_rel: str = "
           + (" Overrides of the recipes' training budgets: `" + json.dumps(b["overrides"]) + "`." if b.get("overrides") else ""),
           ""]
     # Table 1
-    L += ["## Table 1: reach (Eq. 20)", "", "| trial | episodes | Eq. 20 | " + " | ".join(OBJECTS) + " | paper |",
+    L += ["## Table 1: reach (Eq. 20)", "",
+          "The trained reach policy alone, from home (`hrl eval-option reach`). Inside the pipeline (Table 2's reach "
+          "column) a reach that stalls is finished by the scripted reach (`Task.stall_guard`).", "",
+          "| trial | episodes | Eq. 20 | " + " | ".join(OBJECTS) + " | paper |",
           "|---|---|---|" + "---|" * len(OBJECTS) + "---|"]
     r1 = []
     for i, k in enumerate(ks):
@@ -300,11 +303,13 @@ def render(res: dict[str, Any], fig_dir: Optional[Path] = None, fig_rel: str = "
               "also ended those episodes then, some with the box still in the hand during place, so their Eq. 21 "
               "is lower than the same policies would give now.", ""]
     L += ["*Placed without Eq. 21*: the object ended placed although the hand never met Eq. 21 (it left the hand "
-          "before place ended).", "",
-          "| trial | episodes | reach | grasp | Eq. 21 | placed (strict) | robosuite's check | placed without Eq. 21 "
-          "| dropped | paper (Eq. 21) |",
-          "|---|---|---|---|---|---|---|---|---|---|"]
-    cols = ("reach_eq20", "grasp", "place_eq21")
+          "before place ended). *Scripted finish*: episodes in which a reach stalled (short of Eq. 20 after 100 steps, "
+          "no nearer P_pick by 5 mm in 30 steps) and the scripted reach finished it (`Task.stall_guard`; `hrl run "
+          "--task pick_place_sac` runs without it); — where the table was measured before it existed.", "",
+          "| trial | episodes | reach | scripted finish | grasp | Eq. 21 | placed (strict) | robosuite's check "
+          "| placed without Eq. 21 | dropped | paper (Eq. 21) |",
+          "|---|---|---|---|---|---|---|---|---|---|---|"]
+    cols = ("reach_eq20", "reach_scripted", "grasp", "place_eq21")
     for k in ks:
         t = trials[k]["table2_fixed"]
         paper = PAPER["table2"][int(k)] if int(k) < len(PAPER["table2"]) else None
@@ -348,6 +353,8 @@ def render(res: dict[str, Any], fig_dir: Optional[Path] = None, fig_rel: str = "
     fixed_eq21 = [_rate(trials[k]["table2_fixed"], "place_eq21") for k in ks]
     fixed_bin = [_strict(trials[k]["table2_fixed"]) for k in ks]
     learned = [_strict(trials[k]["learned_nominal"]) for k in ks]
+    fixed_reach = [_rate(trials[k]["table2_fixed"], "reach_eq20") if _rate(trials[k]["table2_fixed"], "reach_scripted")
+                   is not None else None for k in ks]
 
     def worst(xs: list) -> Optional[float]:
         xs = [x for x in xs if x is not None]
@@ -362,6 +369,7 @@ def render(res: dict[str, Any], fig_dir: Optional[Path] = None, fig_rel: str = "
     (fb, fb_n), (lw, lw_n), (dw, dw_n) = worst_of_measured(fixed_bin), worst_of_measured(learned), worst_of_measured(drop)
     (ew, ew_n) = worst_of_measured(fixed_eq21)
     (rw, rw_n) = worst_of_measured(r1)
+    (pw, pw_n) = worst_of_measured(fixed_reach)
     eq21_known = [x for x in fixed_eq21 if x is not None]
     eq21_mean = float(np.mean(eq21_known)) if eq21_known and len(eq21_known) == len(ks) else None
     gap = _object_gap(trials, ks)
@@ -372,7 +380,10 @@ def render(res: dict[str, Any], fig_dir: Optional[Path] = None, fig_rel: str = "
     time_met = ("not measured yet" if longest is None else "met" if longest <= TARGETS["trial_minutes"]
                 else f"missed by {longest - TARGETS['trial_minutes']:.0f} min")
     L += ["## Targets", "", "| target | measured | |", "|---|---|---|",
-          f"| reach Eq. 20 >= 99.0% in every trial | worst {_pct(rw)}{rw_n} | {_met(rw, TARGETS['reach_min'])} |",
+          f"| reach Eq. 20 >= 99.0% in every trial: the policy alone (Table 1) | worst {_pct(rw)}{rw_n} | "
+          f"{_met(rw, TARGETS['reach_min'])} |",
+          f"| reach Eq. 20 >= 99.0% in every trial: in the pipeline, with the scripted finish (Table 2) | worst "
+          f"{_pct(pw)}{pw_n} | {_met(pw, TARGETS['reach_min'])} |",
           f"| fixed manager Eq. 21 >= 95% in every trial | worst {_pct(ew)}{ew_n} | {_met(ew, TARGETS['fixed_eq21_min'])} |",
           f"| fixed manager Eq. 21 mean >= 96% | {_mean_std(fixed_eq21)} | {_met(eq21_mean, TARGETS['fixed_eq21_mean'])} |",
           f"| fixed manager placed (strict) >= 96% in every trial | worst {_pct(fb)}{fb_n} | "
