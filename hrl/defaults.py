@@ -13,7 +13,8 @@ SHIPPED = {"reach": ASSETS / "reach.pt", "place": ASSETS / "place.pt", "manager"
 
 
 #: The learned manager shipped for each task (`hrl run --task T --manager learned` without a checkpoint).
-SHIPPED_MANAGERS = {"pick_place": ASSETS / "manager.pt", "sort": ASSETS / "sort_manager.pt",
+SHIPPED_MANAGERS = {"pick_place": ASSETS / "manager.pt", "pick_place_sac": ASSETS / "manager.pt",
+                    "sort": ASSETS / "sort_manager.pt",
                     "sort_can_bread": ASSETS / "sort_can_bread_manager.pt",
                     "sort_cereal_milk": ASSETS / "sort_cereal_milk_manager.pt"}
 

@@ -40,6 +40,13 @@ class OptionResult:
 StepHook = Callable[[int, np.ndarray, np.ndarray, float, Mapping[str, Any]], None]
 
 
+def handed_over(option: Any) -> bool:
+    """Whether the scripted part of `option`'s policy took over in its last run (`options.policies.StallGuard` or
+    `DescentGuard` handed over)."""
+    runs = getattr(option, "runs", None)
+    return bool(getattr(runs(), "handed", False)) if runs is not None else False
+
+
 def run_option(
     env: Any,
     option: Option,
@@ -73,8 +80,10 @@ def run_option(
             reason = getattr(option, "budget_reason", Reason.TIMEOUT)
         if reason is None and (terminated or truncated):
             reason = Reason.TIMEOUT  # the env's episode ended under the option (see `terminated`, `truncated`)
-    parts = tuple(OptionResult(name, Reason(why), n, 0.0, obs, info) for name, why, n in getattr(option, "trace", ()))
-    runs = getattr(option, "runs", None)
-    scripted = bool(getattr(runs(), "handed", False)) if runs is not None else False
+    trace = getattr(option, "trace", ())
+    scripted_parts = list(getattr(option, "trace_scripted", ())) + [False] * len(trace)
+    parts = tuple(OptionResult(name, Reason(why), n, 0.0, obs, info, scripted_finish=s)
+                  for (name, why, n), s in zip(trace, scripted_parts))
+    scripted = handed_over(option)
     return OptionResult(option.name, reason, steps, ret, obs, info, terminated, truncated, scripted_finish=scripted,
                         parts=parts)

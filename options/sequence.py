@@ -16,6 +16,7 @@ import numpy as np
 
 from options.base import Option, Reason
 from options.registry import Flag, OptionSpec, register_option, succeeded
+from options.runner import handed_over
 
 #: The parts, in order. One that cannot start where its turn comes (home at home, reach where Eq. 20 already holds)
 #: is skipped.
@@ -42,6 +43,7 @@ class SequenceOption(Option):
         self._t = 0
         self._failing = False
         self.trace: list[tuple[str, str, int]] = []  # (part, reason, steps) of the last run
+        self.trace_scripted: list[bool] = []  # per trace entry: its scripted part finished it (`OptionResult`)
 
     def can_start(self, obs: np.ndarray, info: Mapping[str, Any]) -> bool:
         # not on an object in its bin, nor on one lying on its side or off the table (the top-down grasp of the
@@ -51,7 +53,7 @@ class SequenceOption(Option):
         return any(p.can_start(obs, info) for p in self.parts[:2])  # home, or else reach
 
     def start(self, env: Any) -> None:
-        self._env, self._i, self._failing, self.trace = env, -1, False, []
+        self._env, self._i, self._failing, self.trace, self.trace_scripted = env, -1, False, [], []
         self._next(env.last_obs, env.last_info)
 
     def _next(self, obs: np.ndarray, info: Mapping[str, Any]) -> bool:
@@ -81,6 +83,7 @@ class SequenceOption(Option):
         if why is None:
             return None
         self.trace.append((p.name, why.value, self._t))
+        self.trace_scripted.append(handed_over(p))
         if self._failing:  # the release after a failed part has ended
             return Reason.FAILED
         if why is not Reason.SUCCESS:

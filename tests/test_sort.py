@@ -418,8 +418,8 @@ def test_multi_object_end_states_add_up_to_one():
 
 
 def test_a_compound_option_s_parts_report_their_flags():
-    """A pick_place run whose reach met Eq. 20 and whose place timed out sets reach_eq20 and grasp, not place_eq21,
-    and its parts show in the option sequence: built from the trace the option keeps, through the real runner."""
+    """A pick_place run whose reach met Eq. 20 (finished by its scripted part) and whose place timed out sets
+    reach_eq20, reach_scripted and grasp, not place_eq21, and its parts show in the option sequence: built from the trace the option keeps, through the real runner."""
     from hrl.episode import EpisodeResult, _tally
     from options.base import Option, Reason
     from options.runner import run_option
@@ -439,6 +439,7 @@ def test_a_compound_option_s_parts_report_their_flags():
         def termination(self, obs, info):
             self.trace = [("home", "success", 1), ("reach", "success", 2), ("grasp", "success", 1),
                           ("place", "timeout", 1)]
+            self.trace_scripted = [False, True, False, False]  # the reach finished by its scripted part
             return Reason.FAILED
 
     class OneStep:
@@ -456,6 +457,7 @@ def test_a_compound_option_s_parts_report_their_flags():
     res = EpisodeResult(seed=0, object="can", target_bin=3, options=[r])
     _tally(res, r)
     assert res.flags["reach_eq20"] and res.flags["grasp"] and not res.flags["place_eq21"]
+    assert res.flags["reach_scripted"] and [p.scripted_finish for p in r.parts] == [False, True, False, False]
     assert res.option_sequence() == ["pick_place:failed:1 [home:success:1 reach:success:2 grasp:success:1 place:timeout:1]"]
 
 
