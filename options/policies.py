@@ -9,7 +9,9 @@ import numpy as np
 
 from envs.objects import GRASP
 from envs.scripted import GRASP_ACTION, OPEN, Transfer, pd_action, yaw_error
-from envs.tasks import DescentLimits
+from envs.layout import P_EE, P_PICK
+from envs.predicates import reach_done
+from envs.tasks import DescentLimits, StallLimits
 from envs.start_states import scripted_reach_action
 
 Policy = Callable[[np.ndarray], np.ndarray]
@@ -115,8 +117,8 @@ class StallGuard:
     height when it is off P_pick, turns to the grasp yaw and comes down.
     """
 
-    def __init__(self, policy: Policy, limits: Any) -> None:
-        """`limits`: the task's `stall_guard` (`envs.tasks.StallLimits`: window and after in steps, progress in m)."""
+    def __init__(self, policy: Policy, limits: StallLimits) -> None:
+        """`limits`: the task's `stall_guard` (window and after in steps, progress in m)."""
         self.policy, self.limits = policy, limits
         self.scripted = ScriptedReach()
         self.handed, self.handed_at, self._t = False, 0, 0
@@ -132,9 +134,6 @@ class StallGuard:
 
     def stalled(self, obs: np.ndarray) -> bool:
         """Record this step's distance to P_pick (m) and say whether the reach has stalled (see the class)."""
-        from envs.layout import P_EE, P_PICK
-        from envs.predicates import reach_done
-
         self._t += 1
         self._dist.append(float(np.linalg.norm(obs[P_EE] - obs[P_PICK])))
         lim = self.limits

@@ -189,7 +189,7 @@ def test_gymnasium_check_env(task):
 
 
 def test_bad_input_is_a_clear_value_error(reach_can):
-    with pytest.raises(ValueError, match="pick_place, reach, place"):
+    with pytest.raises(ValueError, match="pick_place, pick_place_sac, reach, place"):
         envs.make("fly")
     with pytest.raises(ValueError, match="milk, bread, cereal, can"):
         envs.make("reach", object="banana")
