@@ -105,11 +105,38 @@ class WideTurn(ChosenAtStart):
         return self.scripted if self.wide(env) else self.policy
 
 
-class StallGuard:
-    """`policy` reaches until it stalls, and from there the scripted reach (`ScriptedReach`) finishes: after
-    `limits.after` steps, short of Eq. 20, with the grip site no nearer P_pick by `limits.progress` than
-    `limits.window` steps before (`envs.tasks.StallLimits`, the task's `stall_guard`). The hand stays with the
-    scripted reach to the option's end (`handed`, at step `handed_at`).
+class ScriptedFinish:
+    """`policy` reaches until `tripped` says the scripted reach (`ScriptedReach`) should finish, and from that step
+    the scripted reach runs to the option's end (`handed`, from its `handed_at`-th step). Subclasses say when."""
+
+    def __init__(self, policy: Policy) -> None:
+        self.policy = policy
+        self.scripted = ScriptedReach()
+        self.env: Any = None
+        self.handed, self.handed_at, self._calls = False, 0, 0
+
+    def bind(self, env: Any) -> None:
+        self.env, self.handed, self.handed_at, self._calls = env, False, 0, 0
+        for part in (self.policy, self.scripted):
+            bind = getattr(part, "bind", None)
+            if bind is not None:
+                bind(env)
+
+    def tripped(self, obs: np.ndarray) -> bool:
+        """Whether the scripted reach takes over at this step (called once per step until it has)."""
+        raise NotImplementedError
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        self._calls += 1
+        if not self.handed and self.tripped(obs):
+            self.handed, self.handed_at = True, self._calls
+        return self.scripted(obs) if self.handed else self.policy(obs)
+
+
+class StallGuard(ScriptedFinish):
+    """`policy` reaches until it stalls, and from there the scripted reach finishes: after `limits.after` steps,
+    short of Eq. 20, with the grip site no nearer P_pick by `limits.progress` than `limits.window` steps before
+    (`envs.tasks.StallLimits`, the task's `stall_guard`).
 
     The trained reach's failures from home are stalls: the hand resting on a bin wall beside a bread in a corner or
     on a cereal box's top, turned 20-60 degrees from the grasp yaw, 2-3 cm above P_pick, until the option's 300 steps
@@ -119,18 +146,15 @@ class StallGuard:
 
     def __init__(self, policy: Policy, limits: StallLimits) -> None:
         """`limits`: the task's `stall_guard` (window and after in steps, progress in m)."""
-        self.policy, self.limits = policy, limits
-        self.scripted = ScriptedReach()
-        self.handed, self.handed_at, self._t = False, 0, 0
+        super().__init__(policy)
+        self.limits = limits
+        self._t = 0
         self._dist: deque[float] = deque(maxlen=limits.window + 1)
 
     def bind(self, env: Any) -> None:
-        self.handed, self.handed_at, self._t = False, 0, 0
+        super().bind(env)
+        self._t = 0
         self._dist.clear()
-        for part in (self.policy, self.scripted):
-            bind = getattr(part, "bind", None)
-            if bind is not None:
-                bind(env)
 
     def stalled(self, obs: np.ndarray) -> bool:
         """Record this step's distance to P_pick (m) and say whether the reach has stalled (see the class)."""
@@ -140,17 +164,15 @@ class StallGuard:
         return (self._t > lim.after and len(self._dist) > lim.window
                 and self._dist[0] - self._dist[-1] < lim.progress and not reach_done(obs[P_EE], obs[P_PICK]))
 
-    def __call__(self, obs: np.ndarray) -> np.ndarray:
-        if not self.handed and self.stalled(obs):
-            self.handed, self.handed_at = True, self._t
-        return self.scripted(obs) if self.handed else self.policy(obs)
+    def tripped(self, obs: np.ndarray) -> bool:
+        return self.stalled(obs)
 
 
-class DescentGuard:
+class DescentGuard(ScriptedFinish):
     """Among several objects: `policy` reaches until its hand comes down near P_pick off it, and from there the
-    scripted reach (`ScriptedReach`) finishes: within `limits.height` above P_pick while more than `limits.lateral`
-    from it horizontally or more than `limits.yaw` from the grasp yaw (`envs.tasks.DescentLimits`, the task's
-    `descent_guard`). The hand stays with the scripted reach to the option's end (`handed`).
+    scripted reach finishes: within `limits.height` above P_pick while more than `limits.lateral` from it
+    horizontally or more than `limits.yaw` from the grasp yaw (`envs.tasks.DescentLimits`, the task's
+    `descent_guard`).
 
     Among the other objects the trained reach often came down off P_pick: it pushed the object it reached for
     against a wall or over, or stalled beside it, 1-3 cm off (docs/SORT.md, "A guarded descent"). The scripted reach
@@ -159,17 +181,8 @@ class DescentGuard:
 
     def __init__(self, policy: Policy, limits: DescentLimits) -> None:
         """`limits`: the task's `descent_guard` (height and lateral in m, yaw in rad)."""
-        self.policy, self.limits = policy, limits
-        self.scripted = ScriptedReach()
-        self.env: Any = None
-        self.handed = False
-
-    def bind(self, env: Any) -> None:
-        self.env, self.handed = env, False
-        for part in (self.policy, self.scripted):
-            bind = getattr(part, "bind", None)
-            if bind is not None:
-                bind(env)
+        super().__init__(policy)
+        self.limits = limits
 
     def off_course(self, env: Any) -> bool:
         """Whether the hand is within `limits.height` above P_pick and off it (laterally or in yaw) by more than the
@@ -180,10 +193,8 @@ class DescentGuard:
             return False
         return bool(np.hypot(d[0], d[1]) > lim.lateral or abs(turn_to_grasp(env)) > lim.yaw)
 
-    def __call__(self, obs: np.ndarray) -> np.ndarray:
-        if not self.handed and self.off_course(self.env):
-            self.handed = True
-        return self.scripted(obs) if self.handed else self.policy(obs)
+    def tripped(self, obs: np.ndarray) -> bool:
+        return self.off_course(self.env)
 
 
 class ScriptedReach:

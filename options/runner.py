@@ -24,8 +24,8 @@ class OptionResult:
     truncated: bool = False  # the env episode hit its horizon during the option
     object: Optional[str] = None  # the object it acted on, where a multi-object task's manager chose one
     scripted_finish: bool = False
-    """The scripted part of the option's policy finished it (`options.policies.StallGuard` or `DescentGuard` handed
-    over)."""
+    """The scripted part of the option's policy finished it (an `options.policies.ScriptedFinish`, StallGuard or
+    DescentGuard, handed over)."""
     parts: tuple["OptionResult", ...] = ()
     """A compound option's parts as they ran (`options.sequence.SequenceOption.trace`): name, reason and steps each;
     their obs and info are the compound's last."""
@@ -41,8 +41,8 @@ StepHook = Callable[[int, np.ndarray, np.ndarray, float, Mapping[str, Any]], Non
 
 
 def handed_over(option: Any) -> bool:
-    """Whether the scripted part of `option`'s policy took over in its last run (`options.policies.StallGuard` or
-    `DescentGuard` handed over)."""
+    """Whether the scripted part of `option`'s policy took over in its last run (an `options.policies.ScriptedFinish`
+    handed over)."""
     runs = getattr(option, "runs", None)
     return bool(getattr(runs(), "handed", False)) if runs is not None else False
 
