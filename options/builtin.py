@@ -11,7 +11,7 @@ from envs.scripted import grasp_action
 from envs.start_states import CLOSED_WIDTH, GRASP_STEPS
 from envs.tasks import HOLD_GRIPPER
 from options.base import Option, Reason
-from options.policies import CarryOver, DescentGuard, Policy, ScriptedRetreat, StallGuard, WideTurn
+from options.policies import CarryOver, DescentGuard, PlaceStallGuard, Policy, ScriptedRetreat, StallGuard, WideTurn
 from options.predicates import place_done, reach_done
 
 _P_PLACE = OBS_LAYOUT["p_place"]
@@ -112,6 +112,13 @@ class PlaceOption(_PolicyOption):
         """In a task with `carry_clearance`: the scripted carry over the others in front (`options.policies.CarryOver`)."""
         clearance = getattr(task, "carry_clearance", None)
         return None if clearance is None else CarryOver(self.policy, clearance)
+
+    def guards(self, task: Any) -> Optional[Policy]:
+        """In a task with `place_stall_guard`: the scripted place finishing a place that has stalled
+        (`options.policies.PlaceStallGuard`), around what `among_others` puts in front."""
+        front = super().guards(task)
+        stall = getattr(task, "place_stall_guard", None)
+        return front if stall is None else PlaceStallGuard(front or self.policy, stall)
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         """The policy's action with the gripper held closed (`envs.tasks.HOLD_GRIPPER`, as the place task trains
@@ -236,7 +243,7 @@ def _register() -> None:
     register_option(OptionSpec(
         "reach", lambda p: ReachOption(_scripted_or(p, ScriptedReach)), trained=True, object_parameterized=True,
         flags=(Flag("reach_eq20", succeeded, "reach", "the reach option ended in Eq. 20"),
-               Flag("reach_scripted", lambda r: r.scripted_finish, "scripted finish",
+               Flag("reach_scripted", lambda r: r.scripted_finish, "scripted reach",
                     "a reach was finished by the scripted reach (the task's stall_guard or descent_guard)")),
         description="move the grip site to the object's grasp point P_pick (SAC; terminates on Eq. 20)"))
     register_option(OptionSpec(
@@ -246,6 +253,8 @@ def _register() -> None:
     register_option(OptionSpec(
         "place", lambda p: PlaceOption(_scripted_or(p, ScriptedPlace)), trained=True, object_parameterized=True,
         flags=(Flag("place_eq21", succeeded, "place", "the place option ended in Eq. 21"),
+               Flag("place_scripted", lambda r: r.scripted_finish, "scripted place",
+                    "a place was finished by the scripted place (the task's place_stall_guard)"),
                Flag("dropped", failed_after_starting, "dropped",
                     "the object left the hand during place (after a successful grasp, before release)")),
         description="carry the held object over the wall to its release point P_place (SAC; terminates on Eq. 21)"))

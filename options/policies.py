@@ -9,8 +9,8 @@ import numpy as np
 
 from envs.objects import GRASP
 from envs.scripted import GRASP_ACTION, OPEN, Transfer, pd_action, yaw_error
-from envs.layout import P_EE, P_PICK
-from envs.predicates import reach_done
+from envs.layout import OBS_LAYOUT, P_EE, P_PICK
+from envs.predicates import place_done, reach_done
 from envs.tasks import DescentLimits, StallLimits
 from envs.start_states import scripted_reach_action
 
@@ -106,12 +106,13 @@ class WideTurn(ChosenAtStart):
 
 
 class ScriptedFinish:
-    """`policy` reaches until `tripped` says the scripted reach (`ScriptedReach`) should finish, and from that step
-    the scripted reach runs to the option's end (`handed`, from its `handed_at`-th step). Subclasses say when."""
+    """`policy` runs until `tripped` says its scripted controller should finish (`scripted`: the scripted reach,
+    `ScriptedReach`, unless given), and from that step the scripted controller runs to the option's end (`handed`,
+    from its `handed_at`-th step). Subclasses say when."""
 
-    def __init__(self, policy: Policy) -> None:
+    def __init__(self, policy: Policy, scripted: Optional[Scripted] = None) -> None:
         self.policy = policy
-        self.scripted = ScriptedReach()
+        self.scripted: Scripted = ScriptedReach() if scripted is None else scripted
         self.env: Any = None
         self.handed, self.handed_at, self._calls = False, 0, 0
 
@@ -144,9 +145,13 @@ class StallGuard(ScriptedFinish):
     height when it is off P_pick, turns to the grasp yaw and comes down.
     """
 
-    def __init__(self, policy: Policy, limits: StallLimits) -> None:
+    #: The Eq. 9 slice of the option's goal, and its success test on (P_ee, goal): P_pick and Eq. 20 for reach.
+    goal: slice = P_PICK
+    done: Callable[[np.ndarray, np.ndarray], bool] = staticmethod(reach_done)
+
+    def __init__(self, policy: Policy, limits: StallLimits, scripted: Optional[Scripted] = None) -> None:
         """`limits`: the task's `stall_guard` (window and after in steps, progress in m)."""
-        super().__init__(policy)
+        super().__init__(policy, scripted)
         self.limits = limits
         self._t = 0
         self._dist: deque[float] = deque(maxlen=limits.window + 1)
@@ -157,15 +162,34 @@ class StallGuard(ScriptedFinish):
         self._dist.clear()
 
     def stalled(self, obs: np.ndarray) -> bool:
-        """Record this step's distance to P_pick (m) and say whether the reach has stalled (see the class)."""
+        """Record this step's distance to the goal (m) and say whether the option has stalled (see the class)."""
         self._t += 1
-        self._dist.append(float(np.linalg.norm(obs[P_EE] - obs[P_PICK])))
+        self._dist.append(float(np.linalg.norm(obs[P_EE] - obs[self.goal])))
         lim = self.limits
         return (self._t > lim.after and len(self._dist) > lim.window
-                and self._dist[0] - self._dist[-1] < lim.progress and not reach_done(obs[P_EE], obs[P_PICK]))
+                and self._dist[0] - self._dist[-1] < lim.progress and not self.done(obs[P_EE], obs[self.goal]))
 
     def tripped(self, obs: np.ndarray) -> bool:
         return self.stalled(obs)
+
+
+class PlaceStallGuard(StallGuard):
+    """`policy` places until it stalls, and from there the scripted place (`ScriptedPlace`) finishes: after
+    `limits.after` steps, short of Eq. 21, with the grip site no nearer P_place by `limits.progress` than
+    `limits.window` steps before (`envs.tasks.StallLimits`, the task's `place_stall_guard`).
+
+    The trained place's time-outs are stalls: the hand 3-6 cm from P_place (for the can, its far quarter) with the
+    elbow straight (joint 4 at its limit) and joint 7 at its limit, creeping or still until the option's 300 steps run
+    out (docs/EXPERIMENTS.md, "A scripted finish for a stalled place"). The scripted place rises to SAFE_Z unless it is
+    already within 3 cm of P_place horizontally, crosses and comes down (`Transfer`).
+    """
+
+    goal: slice = OBS_LAYOUT["p_place"]
+    done: Callable[[np.ndarray, np.ndarray], bool] = staticmethod(place_done)
+
+    def __init__(self, policy: Policy, limits: StallLimits) -> None:
+        """`limits`: the task's `place_stall_guard` (window and after in steps, progress in m)."""
+        super().__init__(policy, limits, scripted=ScriptedPlace())
 
 
 class DescentGuard(ScriptedFinish):

@@ -14,8 +14,8 @@ def test_run_fixed_scripted_writes_the_documented_json(tmp_path, capsys):
     res = json.loads(out.read_text())
     assert {"manager", "episodes", "seed", "rates", "per_object", "mean_steps", "mean_switches", "wall_s"} <= set(res)
     assert res["manager"] == "fixed" and res["episodes"] == 2 and res["seed"] == 4
-    assert set(res["rates"]) == {"reach_eq20", "reach_scripted", "grasp", "place_eq21", "object_placed", "robosuite_placed",
-                                  "dropped"}
+    assert set(res["rates"]) == {"reach_eq20", "reach_scripted", "grasp", "place_eq21", "place_scripted",
+                                  "object_placed", "robosuite_placed", "dropped"}
     assert set(res["per_object"]) == {"can"}
     assert set(res["end_states"]) == {"placed", "upright", "toppled", "floor", "moving"}
     assert sum(res["end_states"].values()) == 1.0 and res["end_states"]["placed"] == res["rates"]["object_placed"]

@@ -1,18 +1,19 @@
-"""The scripted finish of a stalled reach (`Task.stall_guard`, `options.policies.StallGuard`) in the real pick_place
-env: a reach policy that never moves the hand is handed over after the task's limits and then meets Eq. 20 (read from
-the env's own step info); without the guard (`pick_place_sac`) it times out; a reach that makes progress is not
-handed over; and the distances that trigger it, set by hand."""
+"""The scripted finish of a stalled reach (`Task.stall_guard`, `options.policies.StallGuard`) and of a stalled place
+(`Task.place_stall_guard`, `PlaceStallGuard`) in the real pick_place env: a policy that never moves the hand is handed
+over after the task's limits and then meets Eq. 20 / Eq. 21 (read from the env's own step info); without the guards
+(`pick_place_sac`) it times out; a reach that makes progress is not handed over; and the distances that trigger them,
+set by hand."""
 
 from __future__ import annotations
 
 import numpy as np
 
 import envs
-from envs.layout import P_EE, P_PICK
+from envs.layout import OBS_LAYOUT, P_EE, P_PICK
 from envs.tasks import StallLimits, get_task
 from options.base import Reason
-from options.builtin import ReachOption
-from options.policies import ScriptedReach, StallGuard
+from options.builtin import GraspOption, PlaceOption, ReachOption
+from options.policies import PlaceStallGuard, ScriptedReach, StallGuard
 from options.runner import run_option
 
 
@@ -67,3 +68,48 @@ def test_stall_needs_the_window_the_wait_and_no_eq20() -> None:
     assert got == [False, False, True]  # 9 mm, 8 mm, then 3 mm in the last 3 steps: stalled
     guard = StallGuard(policy=_still, limits=StallLimits(window=3, progress=0.005, after=0))
     assert [guard.stalled(obs(0.005)) for _ in range(6)] == [False] * 6  # within Eq. 20 (1.22 cm): never stalled
+
+
+def _still_holding(obs: np.ndarray) -> np.ndarray:
+    """A place policy that never moves the hand: zero torques, the gripper closing as the grasp does."""
+    return np.array([0, 0, 0, 0, 0, 0, 0, 0.5], dtype=np.float32)
+
+
+def _held(task: str, obj: str, seed: int):
+    """`task`'s env after the scripted reach and the braked grasp: the object in the hand at the place's start."""
+    env = envs.make(task, seed=0, object=obj)
+    env.reset(seed=seed)
+    assert run_option(env, ReachOption(ScriptedReach())).reason is Reason.SUCCESS
+    assert run_option(env, GraspOption()).reason is Reason.SUCCESS
+    return env
+
+
+def test_a_place_that_never_moves_is_finished_by_the_scripted_place() -> None:
+    lim = get_task("pick_place").place_stall_guard
+    assert lim is not None
+    env = _held("pick_place", "bread", 5)
+    place = PlaceOption(_still_holding)
+    r = run_option(env, place)
+    assert r.reason is Reason.SUCCESS and r.info["place_eq21"] and r.info["object_held"] and r.scripted_finish
+    assert place.runs().handed_at == lim.after + 1
+
+    env = _held("pick_place_sac", "bread", 5)
+    r = run_option(env, PlaceOption(_still_holding))
+    assert r.reason is Reason.TIMEOUT and not r.info["place_eq21"] and not r.scripted_finish and r.steps == 300
+
+
+def test_place_stall_is_measured_to_p_place_and_stops_at_eq21() -> None:
+    """`PlaceStallGuard.stalled` on distances to P_place set by hand (P_pick far away and moving: not read)."""
+    guard = PlaceStallGuard(policy=_still_holding, limits=StallLimits(window=3, progress=0.005, after=0))
+    p_place = OBS_LAYOUT["p_place"]
+
+    def obs(dist: float, k: int) -> np.ndarray:
+        o = np.zeros(52, dtype=np.float32)
+        o[p_place] = [0.2, 0.15, 0.95]
+        o[P_EE] = [0.2, 0.15 + dist, 0.95]
+        o[P_PICK] = [0.1 * k, -0.3, 0.85]  # would be progress toward P_pick
+        return o
+
+    assert [guard.stalled(obs(0.1, k)) for k in range(5)] == [False, False, False, True, True]
+    guard = PlaceStallGuard(policy=_still_holding, limits=StallLimits(window=3, progress=0.005, after=0))
+    assert [guard.stalled(obs(0.02, k)) for k in range(6)] == [False] * 6  # within Eq. 21 (2.92 cm): never

@@ -102,9 +102,9 @@ class DescentLimits:
 
 @dataclass(frozen=True)
 class StallLimits:
-    """When a reach whose policy has stalled hands over to the scripted reach (`Task.stall_guard`,
-    `options.policies.StallGuard`): after `after` control steps, the hand short of Eq. 20 and no nearer P_pick by
-    `progress` (m) than `window` steps before."""
+    """When a reach (place) whose policy has stalled hands over to the scripted reach (place) (`Task.stall_guard`,
+    `Task.place_stall_guard`, `options.policies.StallGuard`): after `after` control steps, the hand short of Eq. 20
+    (Eq. 21) and no nearer P_pick (P_place) by `progress` (m) than `window` steps before."""
 
     window: int
     progress: float
@@ -139,6 +139,7 @@ class Task:
         wide_turn: among several objects, the turn past which reach runs scripted (rad; see the field).
         descent_guard: among several objects, where reach hands over to the scripted reach (see the field).
         stall_guard: when a reach whose policy has stalled hands over to the scripted reach (see the field).
+        place_stall_guard: when a place whose policy has stalled hands over to the scripted place (see the field).
         shipped: the trained option policies `hrl run --task` uses by default, as option -> file in hrl/assets (None
             for an option: its scripted controller); None: the PickPlace family's (`hrl.defaults.SHIPPED`).
     """
@@ -174,6 +175,10 @@ class Task:
     stall_guard: Optional[StallLimits] = None
     """A reach whose policy has stalled short of Eq. 20 (`StallLimits`) is finished by the scripted reach
     (`options.policies.StallGuard`), in any task; None: the policy reaches to the end of the option's budget."""
+    place_stall_guard: Optional[StallLimits] = None
+    """A place whose policy has stalled short of Eq. 21 (`StallLimits`, distances to P_place) is finished by the
+    scripted place (`options.policies.PlaceStallGuard`), in any task; None: the policy places to the end of the
+    option's budget."""
 
     def __post_init__(self) -> None:
         if self.start not in STARTS:

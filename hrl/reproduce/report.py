@@ -303,13 +303,15 @@ def render(res: dict[str, Any], fig_dir: Optional[Path] = None, fig_rel: str = "
               "also ended those episodes then, some with the box still in the hand during place, so their Eq. 21 "
               "is lower than the same policies would give now.", ""]
     L += ["*Placed without Eq. 21*: the object ended placed although the hand never met Eq. 21 (it left the hand "
-          "before place ended). *Scripted finish*: episodes in which a reach stalled (short of Eq. 20 after 100 steps, "
-          "no nearer P_pick by 5 mm in 30 steps) and the scripted reach finished it (`Task.stall_guard`; `hrl run "
-          "--task pick_place_sac` runs without it); — where the table was measured before it existed.", "",
-          "| trial | episodes | reach | scripted finish | grasp | Eq. 21 | placed (strict) | robosuite's check "
-          "| placed without Eq. 21 | dropped | paper (Eq. 21) |",
-          "|---|---|---|---|---|---|---|---|---|---|---|"]
-    cols = ("reach_eq20", "reach_scripted", "grasp", "place_eq21")
+          "before place ended). *Scripted reach*: episodes in which a reach stalled (short of Eq. 20 after 100 steps, "
+          "no nearer P_pick by 5 mm in 30 steps) and the scripted reach finished it (`Task.stall_guard`). *Scripted "
+          "place*: the same for a place (short of Eq. 21 after 50 steps, no nearer P_place by 5 mm in 30 steps) and the "
+          "scripted place (`Task.place_stall_guard`). `hrl run --task "
+          "pick_place_sac` runs without either; — where the table was measured before it existed.", "",
+          "| trial | episodes | reach | scripted reach | grasp | Eq. 21 | scripted place | placed (strict) "
+          "| robosuite's check | placed without Eq. 21 | dropped | paper (Eq. 21) |",
+          "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    cols = ("reach_eq20", "reach_scripted", "grasp", "place_eq21", "place_scripted")
     for k in ks:
         t = trials[k]["table2_fixed"]
         paper = PAPER["table2"][int(k)] if int(k) < len(PAPER["table2"]) else None
