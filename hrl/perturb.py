@@ -134,6 +134,8 @@ class _Wrapped(Option):
         self.budget = inner.budget
         if hasattr(inner, "budget_reason"):
             self.budget_reason = inner.budget_reason
+        if hasattr(inner, "runs"):  # the policy this start runs: `options.runner.handed_over` reads its hand-over
+            self.runs = inner.runs
 
     def can_start(self, obs: np.ndarray, info: Mapping[str, Any]) -> bool:
         return self.inner.can_start(obs, info)

@@ -113,3 +113,13 @@ def test_place_stall_is_measured_to_p_place_and_stops_at_eq21() -> None:
     assert [guard.stalled(obs(0.1, k)) for k in range(5)] == [False, False, False, True, True]
     guard = PlaceStallGuard(policy=_still_holding, limits=StallLimits(window=3, progress=0.005, after=0))
     assert [guard.stalled(obs(0.02, k)) for k in range(6)] == [False] * 6  # within Eq. 21 (2.92 cm): never
+
+
+def test_a_perturbed_place_still_reports_its_scripted_finish() -> None:
+    """A place wrapped for `drop:P` (`hrl.perturb.DropPlace`), in an episode whose drop was not drawn, reports the
+    scripted place's hand-over as the bare option does: the `place_scripted` flag of the drop:0.3 rows."""
+    from hrl.perturb import DropPlace, EpisodeDraws
+
+    env = _held("pick_place", "bread", 5)
+    r = run_option(env, DropPlace(PlaceOption(_still_holding), EpisodeDraws()))
+    assert r.reason is Reason.SUCCESS and r.scripted_finish
