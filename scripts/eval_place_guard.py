@@ -1,4 +1,4 @@
-"""Run the fixed pick-and-place pipeline with a scripted finish for a stalled place, on validation episodes.
+"""Run the pick-and-place pipeline with a scripted finish for a stalled place, on validation episodes.
 
 `pick_place` with its `place_stall_guard` replaced by the limits given (`envs.tasks.StallLimits`: after `--after`
 steps, short of Eq. 21, the hand no nearer P_place by `--progress` m than `--window` steps before, the scripted place
@@ -49,13 +49,18 @@ def main() -> int:
     ap.add_argument("--window", type=int, default=30, help="steps over which progress is measured (0: no guard)")
     ap.add_argument("--progress", type=float, default=0.005, help="least progress (m) over the window")
     ap.add_argument("--after", type=int, default=100, help="steps before a place may be handed over")
+    ap.add_argument("--manager", default="fixed", help="fixed, or learned with --manager-checkpoint")
+    ap.add_argument("--manager-checkpoint", default=None)
+    ap.add_argument("--reach-recovery", default=None, help="the recovery reach policy.pt (default: none)")
+    ap.add_argument("--perturb", action="append", default=[], help="as hrl run's, e.g. drop:0.3")
     ap.add_argument("--episodes", type=int, default=1000)
     ap.add_argument("--seed", type=int, default=20000)
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--json", default=None)
     a = ap.parse_args()
-    res = api.run(VARIANT, "fixed", a.episodes, a.seed, reach_checkpoint=a.reach, place_checkpoint=a.place,
-                  workers=a.workers)
+    res = api.run(VARIANT, a.manager, a.episodes, a.seed, reach_checkpoint=a.reach, place_checkpoint=a.place,
+                  reach_recovery_checkpoint=a.reach_recovery, manager_checkpoint=a.manager_checkpoint,
+                  perturb=a.perturb, workers=a.workers)
     res["place_stall_guard"] = None if a.window == 0 else dataclasses.asdict(StallLimits(a.window, a.progress, a.after))
     if a.json:
         write_text_atomic(a.json, json.dumps(res, indent=1) + "\n")
