@@ -34,7 +34,8 @@ _register_gymnasium()
 
 def make_vec(task: str, *, num_envs: int, seed: Optional[int] = None, object: Optional[str] = None,
              **overrides: Any) -> Any:
-    """`num_envs` envs in worker processes; see `envs.vector.make_vec`."""
+    """`num_envs` envs, the first in this process and the others in worker processes (or all in workers:
+    `inline=False`); see `envs.vector.make_vec`."""
     from envs.vector import make_vec as _make_vec
 
     return _make_vec(task, num_envs=num_envs, seed=seed, object=object, **overrides)

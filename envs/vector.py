@@ -1,4 +1,5 @@
-"""Vectorized pick-and-place envs: one worker process per env, every array in shared memory.
+"""Vectorized pick-and-place envs: worker processes for the envs (but the first, which steps in this process, by
+default), every array in shared memory.
 
 The per-step traffic through each worker's pipe is one short command and one short reply; actions,
 observations, rewards, done flags and the numeric info flags (`LEAN_INFO`) travel through shared
@@ -83,12 +84,36 @@ def _info_row(info: dict[str, Any]) -> list[float]:
     return [OBJECTS.index(info[k]) if k == "object" else float(info.get(k, np.nan)) for k in LEAN_INFO]
 
 
+def _serve(env: Any, index: int, views: dict[str, np.ndarray], full_info: bool, cmd: str, payload: Any) -> Any:
+    """Carry out one step / reset / call command on sub-env `index`, writing its arrays into `views` (the shared
+    memory); the reply (the info dicts with full_info, a call's result)."""
+    if cmd == "step":
+        obs, r, te, tr, info = env.step(views["actions"][index])
+        views["rewards"][index], views["terminated"][index], views["truncated"][index] = r, te, tr
+        views["info"][index][:] = _info_row(info)
+        reply: Any = info if full_info else None
+        if te or tr:  # SAME_STEP autoreset: keep the real last observation apart
+            views["final_obs"][index][:] = obs
+            obs, reset_info = env.reset()
+            reply = {"final": info, "reset": reset_info} if full_info else None
+        views["obs"][index][:] = obs
+        return reply
+    if cmd == "reset":
+        obs, info = env.reset(seed=payload[0], options=payload[1])
+        views["obs"][index][:] = obs
+        views["info"][index][:] = _info_row(info)
+        return info if full_info else None
+    if cmd == "call":
+        name, args, kwargs = payload
+        attr = getattr(env, name)
+        return attr(*args, **kwargs) if callable(attr) else attr
+    raise ValueError(f"unknown vector-env command {cmd!r}")
+
+
 def _worker(index: int, env_fn: Callable[[], Any], conn: Any, shm: dict[str, Any], full_info: bool,
             spin_s: float) -> None:
     """Worker loop: build the env, then serve step / reset / call / close commands until close."""
     views = {k: np.frombuffer(v, dtype=dt).reshape(shape) for k, (v, dt, shape) in shm.items()}
-    act, obs_b, fin_b = views["actions"][index], views["obs"][index], views["final_obs"][index]
-    rew, term, trunc, flags = views["rewards"], views["terminated"], views["truncated"], views["info"][index]
     try:
         env = env_fn()
     except Exception:  # noqa: BLE001 - reported to the main process, which raises it
@@ -105,32 +130,11 @@ def _worker(index: int, env_fn: Callable[[], Any], conn: Any, shm: dict[str, Any
         except (EOFError, KeyboardInterrupt):
             break
         try:
-            if cmd == "step":
-                obs, r, te, tr, info = env.step(act)
-                rew[index], term[index], trunc[index] = r, te, tr
-                flags[:] = _info_row(info)
-                reply: Any = info if full_info else None
-                if te or tr:  # SAME_STEP autoreset: keep the real last observation apart
-                    fin_b[:] = obs
-                    obs, reset_info = env.reset()
-                    reply = {"final": info, "reset": reset_info} if full_info else None
-                obs_b[:] = obs
-            elif cmd == "reset":
-                obs, info = env.reset(seed=payload[0], options=payload[1])
-                obs_b[:] = obs
-                flags[:] = _info_row(info)
-                reply = info if full_info else None
-            elif cmd == "call":
-                name, args, kwargs = payload
-                attr = getattr(env, name)
-                reply = attr(*args, **kwargs) if callable(attr) else attr
-            elif cmd == "close":
+            if cmd == "close":
                 env.close()
                 conn.send(("ok", None))
                 break
-            else:
-                raise ValueError(f"unknown vector-env command {cmd!r}")
-            conn.send(("ok", reply))
+            conn.send(("ok", _serve(env, index, views, full_info, cmd, payload)))
         except Exception:  # noqa: BLE001 - reported to the main process, which raises it
             conn.send(("error", traceback.format_exc()))
     conn.close()
@@ -155,10 +159,14 @@ class PickPlaceVecEnv(gym.vector.VectorEnv):
 
     `spin_s`: seconds each worker polls for its next command before blocking (default `SPIN_S` when
     N <= cores, else 0).
+
+    `inline`: sub-env 0 lives in this process and steps here while the workers step the others (in `step_wait`), so
+    N envs take N - 1 workers: on a machine with N cores the main process, which would otherwise wait for the
+    workers, steps an env of its own. Its errors are raised as `WorkerError` too, naming it.
     """
 
     def __init__(self, env_fns: Sequence[Callable[[], Any]], info: str = "lean", context: Optional[str] = None,
-                 spin_s: Optional[float] = None) -> None:
+                 spin_s: Optional[float] = None, inline: bool = False) -> None:
         if info not in ("lean", "full"):
             raise ValueError(f"info must be 'lean' or 'full', got {info!r}")
         n = len(env_fns)
@@ -182,17 +190,28 @@ class PickPlaceVecEnv(gym.vector.VectorEnv):
             spin_s = SPIN_S if n <= (os.cpu_count() or 1) else 0.0
         self.closed = False
         self._waiting = False
-        self.pipes, self.processes = [], []
+        #: sub-env index -> its worker's pipe and process (every index but 0 with `inline`)
+        self.pipes: dict[int, Any] = {}
+        self.processes: dict[int, Any] = {}
+        self._inline: Any = None
         self._starting = True
         with _main_not_reimported(env_fns):
             for i, fn in enumerate(env_fns):
+                if inline and i == 0:
+                    continue
                 parent, child = ctx.Pipe()
                 p = ctx.Process(target=_worker, args=(i, fn, child, shm, self.full_info, spin_s), daemon=True,
                                 name=f"PickPlaceVecEnv-{i}")
                 p.start()
                 child.close()
-                self.pipes.append(parent)
-                self.processes.append(p)
+                self.pipes[i] = parent
+                self.processes[i] = p
+        if inline:
+            try:
+                self._inline = env_fns[0]()  # built while the workers build theirs
+            except BaseException:
+                self.close(terminate=True)
+                raise
         self._gather()  # each worker reports that its env was built
         self._starting = False
 
@@ -214,7 +233,7 @@ class PickPlaceVecEnv(gym.vector.VectorEnv):
         return payload
 
     def _died(self, i: int) -> None:
-        dead = [(k, p.pid, p.exitcode) for k, p in enumerate(self.processes) if not p.is_alive()] or \
+        dead = [(k, p.pid, p.exitcode) for k, p in self.processes.items() if not p.is_alive()] or \
             [(i, self.processes[i].pid, self.processes[i].exitcode)]
         desc = ", ".join(f"worker {k} (pid {pid}) exit code {code}" for k, pid, code in dead)
         self.close(terminate=True)
@@ -228,16 +247,29 @@ class PickPlaceVecEnv(gym.vector.VectorEnv):
         raise WorkerDiedError(f"vector env: {desc}; make a new vector env")
 
     def _send_all(self, cmd: str, payloads: Sequence[Any]) -> None:
+        """Send command `cmd` to every worker, with payloads[i] for sub-env i."""
         if self.closed:
             raise RuntimeError("the vector env is closed")
-        for i, (conn, pl) in enumerate(zip(self.pipes, payloads)):
+        for i, conn in self.pipes.items():
             try:
-                conn.send((cmd, pl))
+                conn.send((cmd, payloads[i]))
             except (BrokenPipeError, ConnectionResetError, OSError):
                 self._died(i)
 
-    def _gather(self) -> list[Any]:
-        return [self._recv(i) for i in range(self.num_envs)]
+    def _gather(self, cmd: Optional[str] = None, payload: Any = None) -> list[Any]:
+        """The replies of every sub-env, in index order: the inline one carries out `cmd` here first (while the
+        workers carry out theirs), the workers' come through their pipes."""
+        out: list[Any] = [None] * self.num_envs
+        if self._inline is not None and cmd is not None:
+            try:
+                out[0] = _serve(self._inline, 0, self._views, self.full_info, cmd, payload)
+            except Exception as exc:
+                self.close(terminate=True)
+                raise WorkerError(f"vector env 0 (in this process) raised {type(exc).__name__}: {exc}\n"
+                                  f"{traceback.format_exc()}") from exc
+        for i in self.pipes:
+            out[i] = self._recv(i)
+        return out
 
     def _lean_infos(self) -> dict[str, Any]:
         v = self._views["info"]
@@ -263,8 +295,9 @@ class PickPlaceVecEnv(gym.vector.VectorEnv):
             seeds = list(seed)
             if len(seeds) != self.num_envs:
                 raise ValueError(f"got {len(seeds)} seeds for {self.num_envs} envs")
-        self._send_all("reset", [(s, options) for s in seeds])
-        replies = self._gather()
+        payloads = [(s, options) for s in seeds]
+        self._send_all("reset", payloads)
+        replies = self._gather("reset", payloads[0])
         infos = self._lean_infos()
         if self.full_info:
             infos = {}
@@ -286,7 +319,7 @@ class PickPlaceVecEnv(gym.vector.VectorEnv):
     def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         if not self._waiting:
             raise RuntimeError("step_wait called without step_async")
-        replies = self._gather()
+        replies = self._gather("step")
         self._waiting = False
         v = self._views
         done = v["terminated"] | v["truncated"]
@@ -309,16 +342,19 @@ class PickPlaceVecEnv(gym.vector.VectorEnv):
 
     def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:
         """Call method `name` (or read attribute `name`) of each sub-env; the results, one per env."""
-        self._send_all("call", [(name, args, kwargs)] * self.num_envs)
-        return tuple(self._gather())
+        payload = (name, args, kwargs)
+        self._send_all("call", [payload] * self.num_envs)
+        return tuple(self._gather("call", payload))
 
     def close(self, terminate: bool = False) -> None:  # type: ignore[override]
         """Stop the workers (politely, or at once with `terminate`). Safe to call twice."""
         if self.closed:
             return
         self.closed = True
+        if self._inline is not None:
+            self._inline.close()
         if not terminate:
-            for conn, p in zip(self.pipes, self.processes):
+            for conn, p in zip(self.pipes.values(), self.processes.values()):
                 if p.is_alive():
                     try:
                         conn.send(("close", None))
@@ -326,12 +362,12 @@ class PickPlaceVecEnv(gym.vector.VectorEnv):
                             conn.recv()
                     except (EOFError, BrokenPipeError, ConnectionResetError, OSError):
                         pass
-        for p in self.processes:
+        for p in self.processes.values():
             p.join(timeout=0 if terminate else 5.0)
             if p.is_alive():
                 p.terminate()
                 p.join(timeout=1.0)
-        for conn in self.pipes:
+        for conn in self.pipes.values():
             conn.close()
 
     def __del__(self) -> None:
@@ -340,8 +376,10 @@ class PickPlaceVecEnv(gym.vector.VectorEnv):
 
 
 def make_vec(task: str, *, num_envs: int, seed: Optional[int] = None, object: Optional[str] = None,
-             info: str = "lean", **overrides: Any) -> PickPlaceVecEnv:
-    """`num_envs` copies of `envs.make(task, ...)` in worker processes; env i is seeded seed + i.
+             info: str = "lean", inline: Optional[bool] = None, **overrides: Any) -> PickPlaceVecEnv:
+    """`num_envs` copies of `envs.make(task, ...)`; env i is seeded seed + i. Env 0 steps in this process and the
+    others in worker processes (`inline`, the default for 2 or more envs), or every env in a worker (`inline=False`;
+    the default for one env, so that it steps while this process does something else).
 
     Overrides must be picklable (module-level functions, not lambdas). Errors in the arguments are
     raised here, before any worker starts.
@@ -353,5 +391,5 @@ def make_vec(task: str, *, num_envs: int, seed: Optional[int] = None, object: Op
     validate(task, object, overrides)
     fns = [functools.partial(make, task, seed=None if seed is None else seed + i, object=object, **overrides)
            for i in range(num_envs)]
-    return PickPlaceVecEnv(fns, info=info)
+    return PickPlaceVecEnv(fns, info=info, inline=num_envs > 1 if inline is None else inline)
 

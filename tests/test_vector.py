@@ -11,9 +11,11 @@ import envs
 from envs.vector import WorkerDiedError, WorkerError
 
 
-@pytest.fixture(scope="module")
-def vec2():
-    v = envs.make_vec("reach", num_envs=2, seed=0, horizon=40)
+@pytest.fixture(scope="module", params=[True, False], ids=["inline", "workers"])
+def vec2(request):
+    """Two envs: the first in this process and the second in a worker (the default), or both in workers."""
+    v = envs.make_vec("reach", num_envs=2, seed=0, horizon=40, inline=request.param)
+    assert (v._inline is not None) == request.param and sorted(v.processes) == ([1] if request.param else [0, 1])
     yield v
     v.close()
 
@@ -64,6 +66,16 @@ def test_full_info_and_worker_exceptions():
         bad[1, 0] = np.nan
         with pytest.raises(WorkerError, match="worker 1 raised ValueError: action contains NaN"):
             v.step(bad)
+    finally:
+        v.close()
+    v = envs.make_vec("reach", num_envs=2, seed=0)  # env 0 in this process: its error names it too
+    try:
+        v.reset(seed=0)
+        bad = np.zeros((2, 8), dtype=np.float32)
+        bad[0, 0] = np.nan
+        with pytest.raises(WorkerError, match=r"vector env 0 \(in this process\) raised ValueError: action contains NaN"):
+            v.step(bad)
+        assert v.closed and not v.processes[1].is_alive()
     finally:
         v.close()
 
