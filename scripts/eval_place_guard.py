@@ -2,7 +2,7 @@
 
 `pick_place` with its `place_stall_guard` replaced by the limits given (`envs.tasks.StallLimits`: after `--after`
 steps, short of Eq. 21, the hand no nearer P_place by `--progress` m than `--window` steps before, the scripted place
-finishes; `--after 0 --window 0` runs no place guard), over a trial's reach and place, in `--workers` processes.
+finishes; `--window 0` runs no place guard), over a trial's reach and place, in `--workers` processes.
 Prints the placed rate (strict), Eq. 21's, the share of places handed over and the failures' option sequences;
 `--json` writes `hrl run`'s summary.
 
@@ -26,11 +26,16 @@ from envs.tasks import TASKS, StallLimits, get_task, register_task  # noqa: E402
 VARIANT = "pick_place_place_guard"
 
 
+def _add_limit_args(ap: argparse.ArgumentParser) -> None:
+    """The guard's limits, for the variant's registration below and for `main`'s --help."""
+    ap.add_argument("--window", type=int, default=30, help="steps over which progress is measured (0: no guard)")
+    ap.add_argument("--progress", type=float, default=0.005, help="least progress (m) over the window")
+    ap.add_argument("--after", type=int, default=100, help="steps before a place may be handed over")
+
+
 def _limits(argv: list[str]) -> StallLimits | None:
     ap = argparse.ArgumentParser(add_help=False)
-    ap.add_argument("--window", type=int, default=30)
-    ap.add_argument("--progress", type=float, default=0.005)
-    ap.add_argument("--after", type=int, default=100)
+    _add_limit_args(ap)
     a, _ = ap.parse_known_args(argv)
     return None if a.window == 0 else StallLimits(a.window, a.progress, a.after)
 
@@ -46,9 +51,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--reach", required=True, help="the trial's reach policy.pt")
     ap.add_argument("--place", required=True, help="the trial's place policy.pt")
-    ap.add_argument("--window", type=int, default=30, help="steps over which progress is measured (0: no guard)")
-    ap.add_argument("--progress", type=float, default=0.005, help="least progress (m) over the window")
-    ap.add_argument("--after", type=int, default=100, help="steps before a place may be handed over")
+    _add_limit_args(ap)
     ap.add_argument("--manager", default="fixed", help="fixed, or learned with --manager-checkpoint")
     ap.add_argument("--manager-checkpoint", default=None)
     ap.add_argument("--reach-recovery", default=None, help="the recovery reach policy.pt (default: none)")
@@ -61,7 +64,8 @@ def main() -> int:
     res = api.run(VARIANT, a.manager, a.episodes, a.seed, reach_checkpoint=a.reach, place_checkpoint=a.place,
                   reach_recovery_checkpoint=a.reach_recovery, manager_checkpoint=a.manager_checkpoint,
                   perturb=a.perturb, workers=a.workers)
-    res["place_stall_guard"] = None if a.window == 0 else dataclasses.asdict(StallLimits(a.window, a.progress, a.after))
+    limits = get_task(VARIANT).place_stall_guard  # as registered from these arguments
+    res["place_stall_guard"] = None if limits is None else dataclasses.asdict(limits)
     if a.json:
         write_text_atomic(a.json, json.dumps(res, indent=1) + "\n")
     r = res["rates"]

@@ -10,6 +10,8 @@ from typing import Any, Optional, Sequence
 
 import numpy as np
 
+from envs.tasks import StallLimits
+from envs.tasks.pick_place import PICK_PLACE_PLACE_STALL_GUARD, PICK_PLACE_STALL_GUARD
 from hrl.atomic import write_atomic, write_text_atomic
 
 #: The paper's figures (Tables 1 and 2): reach 100% in every trial; pick-and-place per trial and mean.
@@ -176,6 +178,11 @@ def write_results(out: Path, budget: dict[str, Any], path: Optional[Path] = None
 
 
 # ---------------------------------------------------------------------------- rendering
+def _stall_text(limits: StallLimits, goal: str) -> str:
+    """A stall guard's limits as the legend says them: "after 100 steps, no nearer P_pick by 5 mm in 30 steps"."""
+    return f"after {limits.after} steps, no nearer {goal} by {limits.progress * 1000:g} mm in {limits.window} steps"
+
+
 def _pct(x: Optional[float]) -> str:
     return "—" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{100 * x:.1f}%"
 
@@ -303,11 +310,11 @@ def render(res: dict[str, Any], fig_dir: Optional[Path] = None, fig_rel: str = "
               "also ended those episodes then, some with the box still in the hand during place, so their Eq. 21 "
               "is lower than the same policies would give now.", ""]
     L += ["*Placed without Eq. 21*: the object ended placed although the hand never met Eq. 21 (it left the hand "
-          "before place ended). *Scripted reach*: episodes in which a reach stalled (short of Eq. 20 after 100 steps, "
-          "no nearer P_pick by 5 mm in 30 steps) and the scripted reach finished it (`Task.stall_guard`). *Scripted "
-          "place*: the same for a place (short of Eq. 21 after 50 steps, no nearer P_place by 5 mm in 30 steps) and the "
-          "scripted place (`Task.place_stall_guard`). `hrl run --task "
-          "pick_place_sac` runs without either; — where the table was measured before it existed.", "",
+          "before place ended). *Scripted reach*: episodes in which a reach stalled (short of Eq. 20 "
+          f"{_stall_text(PICK_PLACE_STALL_GUARD, 'P_pick')}) and the scripted reach finished it (`Task.stall_guard`). "
+          "*Scripted place*: the same for a place (short of Eq. 21 "
+          f"{_stall_text(PICK_PLACE_PLACE_STALL_GUARD, 'P_place')}) and the scripted place (`Task.place_stall_guard`). "
+          "`hrl run --task pick_place_sac` runs without either; — where the table was measured before it existed.", "",
           "| trial | episodes | reach | scripted reach | grasp | Eq. 21 | scripted place | placed (strict) "
           "| robosuite's check | placed without Eq. 21 | dropped | paper (Eq. 21) |",
           "|---|---|---|---|---|---|---|---|---|---|---|---|"]
