@@ -18,10 +18,12 @@ TABLE_OFFSETS: dict[str, int] = {"table1_reach": 0, "table2_fixed": 100_000, "le
                                  "learned_drop03": 200_000}
 #: The validation seeds for choosing what ships (first reset seed of each set, as the commands take them).
 VALIDATION: dict[str, int] = {"reach": 0, "pipeline": 20_000, "pipeline_drop": 10_000, "manager_eval": 40_000_000,
-                               "lift": 50_000}
+                               "lift": 50_000, "reach_select": 70_000}
 """manager_eval: the learned manager's evaluations during its training (`hrl train-manager`: best.pt, the early stop),
 far above its training episodes' seeds (seed + copy + num_envs * episode). lift: the Lift family's reach and pipeline
-(`hrl eval-option reach --task lift_reach --seed 50000`, `hrl run --task lift --seed 50000`)."""
+(`hrl eval-option reach --task lift_reach --seed 50000`, `hrl run --task lift --seed 50000`). reach_select: the
+episodes a training run chooses its shipped policy among its snapshots on (`TrainConfig.select_from`,
+`hrl.train.select`), apart from the reach figures' 0..999 so that those stay a measurement of the choice."""
 
 
 #: Test seeds of the multi-object tables (issue 17), above every trial's block: the fixed and learned rows of a

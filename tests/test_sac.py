@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import dataclasses
 import io
@@ -421,3 +422,19 @@ def test_n_step_training_stores_the_discounted_sums_of_the_one_step_stream(tmp_p
         np.testing.assert_array_equal(three.next_obs[t], one.next_obs[t + m - 1])
         assert three.terminated[t] == one.terminated[t + m - 1]
     assert one.horizon[:320].max() == 1
+
+
+def test_auto_update_dtype_is_bfloat16_only_on_a_cpu_with_native_bfloat16_products(monkeypatch):
+    """"auto" follows the CPU's flags (AVX512-BF16 or AMX: bfloat16; plain AVX2/AVX512: float32); an explicit dtype
+    is kept; the agent runs its update under the resolved one."""
+    from hrl.sac import config as sac_config
+
+    monkeypatch.setattr(sac_config, "cpu_flags", lambda: frozenset({"avx2", "avx512f", "avx512_bf16"}))
+    assert sac_config.resolve_update_dtype("auto") == "bfloat16"
+    assert SACAgent(OBS, ACT, tiny_cfg(update_dtype="auto")).update_dtype == "bfloat16"
+    monkeypatch.setattr(sac_config, "cpu_flags", lambda: frozenset({"avx2", "avx512f"}))
+    assert sac_config.resolve_update_dtype("auto") == "float32"
+    agent = SACAgent(OBS, ACT, tiny_cfg(update_dtype="auto"))
+    assert agent.update_dtype == "float32" and isinstance(agent._precision(), contextlib.nullcontext)
+    assert sac_config.resolve_update_dtype("bfloat16") == "bfloat16"
+    assert sac_config.resolve_update_dtype("float32") == "float32"

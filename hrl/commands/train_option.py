@@ -57,6 +57,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="also keep the policy every STEPS env steps (a multiple of the recipe's checkpoint_every, "
                         "10000) as RUN_DIR/snapshots/policy_<step>.pt, to choose among on validation episodes "
                         "(default 0: only the last, policy.pt)")
+    p.add_argument("--select-from", type=int, default=None, metavar="STEP",
+                   help="ship as policy.pt the best of the snapshots from STEP on, each evaluated on the same "
+                        "--select-episodes validation episodes (needs --snapshot-every; 0: the last policy; default: "
+                        "the recipe's)")
+    p.add_argument("--select-episodes", type=int, default=None, metavar="N",
+                   help="with --select-from: validation episodes per snapshot (default: the recipe's, else 300)")
     p.add_argument("--collector", choices=("serial", "async"), default=None,
                    help="default: the recipe's (async for the reach recipe, serial for the others). serial: step "
                         "and update in turn, deterministic, resumes bit for bit; async: a collector process steps "
@@ -98,7 +104,8 @@ def resolve(args: argparse.Namespace):
                      ("num_envs", args.num_envs), ("init_from", args.init_from),
                      ("place_checkpoint", args.place_checkpoint), ("collector", args.collector),
                      ("task", args.task), ("start_pool", args.start_pool),
-                     ("snapshot_every", args.snapshot_every)):
+                     ("snapshot_every", args.snapshot_every), ("select_from", args.select_from),
+                     ("select_episodes", args.select_episodes)):
         if val is not None:
             train_d[key] = val
     if args.without_object:

@@ -92,6 +92,9 @@ def beyond_paper(train: Mapping[str, Any], sac: Mapping[str, Any]) -> list[str]:
         out.append(f"reward scale {sac['reward_scale']:g}")
     if sac.get("n_step", 1) > 1:
         out.append(f"{sac['n_step']}-step returns")
+    if train.get("select_from"):
+        out.append(f"the best snapshot from step {train['select_from']} on {train.get('select_episodes')} validation "
+                   "episodes shipped")
     return out
 
 

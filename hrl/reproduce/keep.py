@@ -4,8 +4,9 @@ folder (OUT, `logs/reproduce`: checkpoints, replay buffers, event files) to a ke
 stage is skipped there.
 
 Kept, with the same relative paths as in OUT:
-- a training stage's `policy.pt` (about 340 kB), `config.json`, `curve.json` and `episodes.json` (its episodes'
-  returns and successes, read from the event files, for Figures 7 and 8);
+- a training stage's `policy.pt` (about 340 kB), `config.json`, `curve.json`, `episodes.json` (its episodes'
+  returns and successes, read from the event files, for Figures 7 and 8) and, where the recipe chooses its policy
+  among snapshots, `selection.json` (`hrl.train.select`);
 - each trial's manager (`manager.pt`, its best checkpoint on validation seeds), `config.json` and `best.json`;
 - each table's JSON (and text table), and the folder's `stages.json`.
 """
@@ -22,7 +23,7 @@ from hrl.atomic import write_atomic, write_text_atomic
 #: A training run's episodes ([[env step, return, success], ...]) read from its event files, kept for the figures.
 EPISODES: str = "episodes.json"
 #: Files of a training run folder worth keeping (the rest are checkpoints and event files).
-RUN_FILES: tuple[str, ...] = ("policy.pt", "config.json", "curve.json", EPISODES)
+RUN_FILES: tuple[str, ...] = ("policy.pt", "config.json", "curve.json", EPISODES, "selection.json")
 
 
 def copy_atomic(src: Path, dst: Path) -> None:

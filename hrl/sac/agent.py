@@ -11,7 +11,7 @@ import numpy as np
 import torch
 
 from hrl.sac.buffer import ReplayBatch
-from hrl.sac.config import SACConfig
+from hrl.sac.config import SACConfig, resolve_update_dtype
 from hrl.sac.networks import Actor, EnsembleQ, RunningMeanStd, polyak_update
 
 
@@ -58,6 +58,8 @@ class SACAgent:
         self.alpha_opt = torch.optim.Adam([self.log_alpha], lr=cfg.alpha_lr, fused=True)
         self.num_updates = 0
         """Gradient updates done so far (drives policy_delay)."""
+        self.update_dtype = resolve_update_dtype(cfg.update_dtype, cfg.device)
+        """The precision the update's products run in: cfg.update_dtype, with "auto" resolved for this machine."""
 
     # ---------------------------------------------------------------- acting
     def normalize(self, obs: torch.Tensor) -> torch.Tensor:
@@ -105,8 +107,8 @@ class SACAgent:
         return self._step(losses)
 
     def _precision(self) -> Any:
-        """The update's forward passes: a bfloat16 autocast with `update_dtype` "bfloat16", else nothing."""
-        if self.cfg.update_dtype == "bfloat16":
+        """The update's forward passes: a bfloat16 autocast where `update_dtype` resolves to "bfloat16", else nothing."""
+        if self.update_dtype == "bfloat16":
             return torch.autocast(self.device.type, dtype=torch.bfloat16)
         return contextlib.nullcontext()
 

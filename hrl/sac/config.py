@@ -14,7 +14,33 @@ from hrl.errors import UserError
 
 
 #: Values of `SACConfig.update_dtype`.
-UPDATE_DTYPES: tuple[str, ...] = ("float32", "bfloat16")
+UPDATE_DTYPES: tuple[str, ...] = ("float32", "bfloat16", "auto")
+#: CPU flags (Linux /proc/cpuinfo) of native bfloat16 products; without one, oneDNN emulates them, slower than float32.
+BF16_CPU_FLAGS: frozenset[str] = frozenset({"avx512_bf16", "amx_bf16"})
+
+
+def cpu_flags() -> frozenset[str]:
+    """This CPU's feature flags from /proc/cpuinfo (empty where there is none: not Linux)."""
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("flags"):
+                    return frozenset(line.split(":", 1)[1].split())
+    except OSError:
+        pass
+    return frozenset()
+
+
+def resolve_update_dtype(update_dtype: str, device: str = "cpu") -> str:
+    """"float32" or "bfloat16" for a `SACConfig.update_dtype`: "auto" is bfloat16 where the products run natively in
+    it (a CUDA GPU that supports it; a CPU with AVX512-BF16 or AMX, `BF16_CPU_FLAGS`), else float32."""
+    if update_dtype != "auto":
+        return update_dtype
+    if device.startswith("cuda"):
+        import torch
+
+        return "bfloat16" if torch.cuda.is_available() and torch.cuda.is_bf16_supported() else "float32"
+    return "bfloat16" if cpu_flags() & BF16_CPU_FLAGS else "float32"
 
 
 @dataclass(frozen=True)
@@ -74,7 +100,8 @@ class SACConfig:
     update_dtype: str = "float32"
     """Precision of the update's matrix products: "float32", or "bfloat16" (torch autocast: the products in
     bfloat16 with float32 accumulation, the losses, LayerNorm, the optimiser and the weights in float32). On CPUs
-    with AMX or AVX512-BF16 the products run 2-3x faster (`hrl bench update`). Acting stays float32."""
+    with AMX or AVX512-BF16 the products run 2-3x faster (`hrl bench update`). "auto": bfloat16 where they run
+    natively in it, else float32 (`resolve_update_dtype`). Acting stays float32."""
 
     def __post_init__(self) -> None:
         # from_dict/JSON give lists; keep the field hashable and frozen.

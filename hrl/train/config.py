@@ -8,6 +8,7 @@ from typing import Any, Mapping, Optional
 
 from hrl.dataclass_io import from_dict
 from hrl.errors import UserError
+from hrl.seeds import VALIDATION
 
 OPTIONS: tuple[str, ...] = ("reach", "place")
 #: Values of `TrainConfig.collector`.
@@ -37,6 +38,15 @@ class TrainConfig:
     """Every this many env steps (a multiple of checkpoint_every) the acting policy is also kept, as
     `snapshots/policy_<step>.pt` (about 0.3 MB each, never pruned): a run's policies to choose among on validation
     episodes. 0: none (only the last, policy.pt)."""
+    select_from: int = 0
+    """Choose the policy.pt a run ships among its snapshots at and after this step (`hrl.train.select`): each is
+    evaluated on the same `select_episodes` validation episodes and the best is exported (the later on a tie). Between
+    two snapshots of one reach run Eq. 20 moves by a point or two, so the last one is a draw. Needs snapshot_every.
+    0: ship the last policy."""
+    select_episodes: int = 300
+    """With select_from: validation episodes per snapshot."""
+    select_seed: int = VALIDATION["reach_select"]
+    """With select_from: the first validation seed of those episodes (`hrl eval-option --seed`)."""
     save_buffer: bool = True
     """Checkpoints carry the replay buffer's filled part, so --resume continues with the same data."""
     success_bonus: float = 0.0
@@ -144,6 +154,12 @@ class TrainConfig:
         if self.snapshot_every < 0 or self.snapshot_every % self.checkpoint_every:
             raise UserError(f"snapshot_every ({self.snapshot_every}) must be 0 or a multiple of checkpoint_every "
                             f"({self.checkpoint_every}): a snapshot is the policy of a checkpoint")
+        if self.select_from < 0 or self.select_episodes < 1:
+            raise UserError(f"select_from must be >= 0 and select_episodes >= 1, got {self.select_from} and "
+                            f"{self.select_episodes}")
+        if self.select_from and not (self.snapshot_every and self.select_from <= self.steps):
+            raise UserError(f"select_from ({self.select_from}) chooses among snapshots: set snapshot_every > 0 and "
+                            f"select_from <= steps ({self.steps}), or select_from 0 to ship the last policy")
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

@@ -251,7 +251,8 @@ class Trainer:
             self._bar.close()
             self.writer.flush()
         final = self.save()
-        ckpt.export_policy(final, self.run_dir / "policy.pt")
+        if not cfg.select_from:  # else `train` exports the snapshot chosen on validation episodes
+            ckpt.export_policy(final, self.run_dir / "policy.pt")
         write_text_atomic(self.run_dir / "curve.json", json.dumps(self.curve, indent=1))
         if self.env is not None:
             self.env.close()
@@ -389,8 +390,19 @@ class Trainer:
 
 
 def train(cfg: TrainConfig, sac: Optional[SACConfig] = None, run_dir: str | Path = "logs/run",
-          resume: bool = False) -> int:
-    """Train one option; see `Trainer`. Holds `run_dir`'s lock (`hrl.runlock.RunLock`) throughout, so a second
-    process on the same folder is refused at once; a folder that holds a run is refused without `resume`."""
+          resume: bool = False, workers: Optional[int] = None) -> int:
+    """Train one option; see `Trainer`. With `cfg.select_from`, then choose policy.pt among the snapshots on
+    validation episodes (`hrl.train.select`) in `workers` processes (default: one per core). Holds `run_dir`'s lock
+    (`hrl.runlock.RunLock`) throughout, so a second process on the same folder is refused at once; a folder that
+    holds a run is refused without `resume`."""
     with RunLock(run_dir):
-        return Trainer(cfg, sac or SACConfig(seed=cfg.seed), run_dir, resume).train()
+        rc = Trainer(cfg, sac or SACConfig(seed=cfg.seed), run_dir, resume).train()
+        if rc == 0 and cfg.select_from:
+            from hrl.parallel import default_workers
+            from hrl.train.select import select_policy
+
+            rec = select_policy(run_dir, cfg, workers or default_workers())
+            print(f"policy.pt: the snapshot of step {rec['chosen_step']} ({rec['chosen_score']:.1%} on "
+                  f"{cfg.select_episodes} validation episodes; every score in {run_dir}/selection.json)",
+                  file=sys.stderr)
+        return rc
