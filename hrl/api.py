@@ -346,10 +346,11 @@ def evaluate_option(option: str, checkpoint: Optional[str], episodes: int, seed:
                     reach_checkpoint: Optional[str] = None, object: Optional[str] = None,
                     log_mcap: Optional[str] = None, num_envs: int = 1, after_drop: float = 0.0,
                     place_checkpoint: Optional[str] = None, task: Optional[str] = None,
-                    start_pool: Optional[str] = None) -> dict[str, Any]:
+                    start_pool: Optional[str] = None, guards_of: Optional[str] = None) -> dict[str, Any]:
     """Deterministic evaluation of an option policy (`checkpoint` None: the scripted controller): Eq. 20 for reach;
-    Eq. 21, placed and drops for place; overall and per object, with the failed episodes' seeds. The dict that
-    `hrl eval-option --json` writes."""
+    Eq. 21, placed and drops for place; overall and per object, with the failed episodes' seeds. `guards_of` (a task,
+    e.g. "pick_place"): the option as that task's pipeline runs it, behind its guards, with the share of scripted
+    finishes. The dict that `hrl eval-option --json` writes."""
     from hrl.train.config import OPTIONS
     from hrl.train.evaluate import evaluate_checkpoint
 
@@ -365,7 +366,7 @@ def evaluate_option(option: str, checkpoint: Optional[str], episodes: int, seed:
         raise UserError(f"--after-drop must be a probability in [0, 1], got {after_drop}")
     res = evaluate_checkpoint(option, checkpoint, episodes, seed, reach_checkpoint, object, log_mcap=log_mcap,
                               num_envs=num_envs, after_drop=after_drop, place_checkpoint=place_checkpoint,
-                              task=task, start_pool=start_pool)
+                              task=task, start_pool=start_pool, guards_of=guards_of)
     res["provenance"] = provenance({option: checkpoint, "reach_for_starts": reach_checkpoint,
                                     "place_before_drop": place_checkpoint, "start_pool": start_pool})
     return res

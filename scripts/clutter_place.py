@@ -42,7 +42,7 @@ class _Session:
         from hrl.train.evaluate import eval_episode
 
         self.starts.pin(i)
-        obj, eq21, steps, dropped, placed, knocked = eval_episode(self.env, "place", self.policy, i)
+        obj, eq21, steps, dropped, placed, knocked, _ = eval_episode(self.env, "place", self.policy, i)
         return {"i": i, "object": obj, "eq21": eq21, "steps": steps, "dropped": dropped, "placed": placed,
                 "knocked": knocked}
 

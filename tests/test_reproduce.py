@@ -56,7 +56,11 @@ def test_every_stage_leaves_its_artifact(run):
     assert best["iteration"] == 0 and best["episodes"] == 1 and not is_test_seed(best["first_seed"])
     assert (t / "manager" / "manager.pt").read_bytes() == (t / "manager" / "best.pt").read_bytes()
     stages = json.loads((t / "stages.json").read_text())
-    assert set(stages) == {"reach", "table1_reach", "place", "table2_fixed", "manager", "learned_nominal", "learned_drop03"}
+    assert set(stages) == {"reach", "table1_reach", "table1_reach_option", "place", "table2_fixed", "manager",
+                           "learned_nominal", "learned_drop03"}
+    # the reach option on Table 1's own episodes: the same seeds, the scripted finishes counted
+    t1o = json.loads((t / "table1_reach_option.json").read_text())
+    assert t1o["seed"] == t1["seed"] and t1o["guards_of"] == "pick_place" and 0.0 <= t1o["scripted_finish_rate"] <= 1.0
     assert stages["reach"]["env_steps"] == 300 and stages["reach"]["wall_s"] > 0
 
 
@@ -93,7 +97,7 @@ def test_second_call_skips_and_an_interrupted_training_resumes(run, capsys):
     keep = {p: p.stat().st_mtime_ns for p in (out / "table1_reach.json", out / "reach" / "policy.pt")}
     capsys.readouterr()
     assert hrl_main(argv) == 0
-    assert "8 of 8 stages done, 0 to run" in capsys.readouterr().err
+    assert "9 of 9 stages done, 0 to run" in capsys.readouterr().err
     # a place run killed after its checkpoint at step 100: no export, no later checkpoint, no table
     place = out / "place"
     for p in (place / "policy.pt", place / "curve.json", place / "ckpt_000000200.pt", out / "table2_fixed.json"):
@@ -101,7 +105,7 @@ def test_second_call_skips_and_an_interrupted_training_resumes(run, capsys):
     assert ckpt.newest(place).name == "ckpt_000000100.pt"
     assert hrl_main(argv[:-1] + ["none"]) == 0  # this machine's OUT alone (the kept copies would fill it)
     err = capsys.readouterr().err
-    assert "6 of 8 stages done, 2 to run" in err and "resumed from ckpt_000000100.pt at step 100" in err
+    assert "7 of 9 stages done, 2 to run" in err and "resumed from ckpt_000000100.pt at step 100" in err
     assert ckpt.load(place / "policy.pt")["step"] == 200 and (out / "table2_fixed.json").is_file()
     stages = json.loads((out / "stages.json").read_text())  # a resumed training's calls add up, a table's re-run replaces
     assert stages["place"]["calls"] == 2 and stages["table2_fixed"]["calls"] == 1
@@ -117,7 +121,8 @@ def test_a_new_machine_continues_from_the_kept_artifacts(run, capsys):
     kept = d / "kept"
     t = kept / "trial0"
     for p in (t / "reach" / "policy.pt", t / "reach" / "config.json", t / "reach" / "episodes.json",
-              t / "place" / "policy.pt", t / "table1_reach.json", t / "table2_fixed.json", t / "stages.json",
+              t / "place" / "policy.pt", t / "table1_reach.json", t / "table1_reach_option.json",
+              t / "table2_fixed.json", t / "stages.json",
               t / "manager" / "best.json",
               kept / "shared" / "reach_recovery" / "policy.pt", t / "manager" / "manager.pt",
               kept / "results.json"):
@@ -130,7 +135,7 @@ def test_a_new_machine_continues_from_the_kept_artifacts(run, capsys):
     capsys.readouterr()
     assert hrl_main(argv) == 0
     err = capsys.readouterr().err
-    assert "files of finished stages restored" in err and "7 of 8 stages done, 1 to run" in err
+    assert "files of finished stages restored" in err and "8 of 9 stages done, 1 to run" in err
     assert "table2_fixed" in err and "train reach" not in err
     assert (t / "table2_fixed.json").is_file() and policy.stat().st_mtime_ns == mtime
     res = json.loads((d / "out" / "results.json").read_text())

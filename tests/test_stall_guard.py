@@ -123,3 +123,31 @@ def test_a_perturbed_place_still_reports_its_scripted_finish() -> None:
     env = _held("pick_place", "bread", 5)
     r = run_option(env, DropPlace(PlaceOption(_still_holding), EpisodeDraws()))
     assert r.reason is Reason.SUCCESS and r.scripted_finish
+
+
+def test_eval_option_with_the_guards_of_pick_place_counts_the_scripted_finishes(tmp_path) -> None:
+    """`hrl eval-option reach --guards-of pick_place` on a policy whose actions are all zero (a network with a zeroed
+    output layer: the hand never moves): alone it times out at 300 steps in every episode; behind pick_place's guard it
+    is handed over at step 101 and meets Eq. 20 (the env's own termination), and the result counts the hand-overs."""
+    import torch
+
+    from hrl import api
+    from hrl.sac import SACAgent, SACConfig
+    from hrl.train import checkpoint as ckpt
+
+    agent = SACAgent(52, 8, SACConfig(hidden=(16, 16)))
+    with torch.no_grad():
+        agent.actor.net[-1].weight.zero_()
+        agent.actor.net[-1].bias.zero_()
+    path = ckpt.save_policy({"agent": agent.state_dict(), "obs_layout": ckpt.layout_record(),
+                             "train_config": {"option": "reach"}, "step": 0}, tmp_path / "still.pt", "test")
+    assert np.all(ckpt.load_policy(path, "reach")(np.ones(52, dtype=np.float32)) == 0.0)
+    alone = api.evaluate_option("reach", str(path), 2, 7)
+    assert alone["success_rate"] == 0.0 and alone["mean_steps"] == 300 and "scripted_finish_rate" not in alone
+    guarded = api.evaluate_option("reach", str(path), 2, 7, guards_of="pick_place")
+    after = get_task("pick_place").stall_guard.after
+    assert guarded["success_rate"] == 1.0 and guarded["scripted_finish_rate"] == 1.0
+    assert guarded["mean_steps"] > after + 1 and guarded["guards_of"] == "pick_place"
+    # a task without guards runs the policy alone
+    plain = api.evaluate_option("reach", str(path), 1, 7, guards_of="pick_place_sac")
+    assert plain["success_rate"] == 0.0 and plain["scripted_finish_rate"] == 0.0

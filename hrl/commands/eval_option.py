@@ -45,6 +45,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="start episode i from state i of this pool (`hrl record-starts`; --episodes N of an N-state "
                         "pool runs each once): e.g. --task sort_reach with the sort pipeline's reaches among the other "
                         "objects. knocked_over_rate counts episodes that leave a standing object toppled")
+    p.add_argument("--guards-of", default=None, metavar="TASK",
+                   help="run the option as TASK's pipeline runs it, behind that task's guards, and count how often "
+                        "they hand over: --guards-of pick_place finishes a reach (place) that has stalled with the "
+                        "scripted reach (place), as `hrl run` does (default: the trained policy alone, Table 1)")
     p.add_argument("--json", default=None, metavar="FILE", help="also write the results as JSON")
     p.add_argument("--log-mcap", default=None, metavar="DIR", help="write each episode as DIR/ep_NNNNNN.mcap")
 
@@ -64,7 +68,7 @@ def main(args: argparse.Namespace) -> int:
     res = api.evaluate_option(args.option, ck, args.episodes, args.seed, reach_checkpoint=args.reach_checkpoint,
                               object=args.object, log_mcap=args.log_mcap, num_envs=num_envs,
                               after_drop=args.after_drop, place_checkpoint=args.place_checkpoint, task=args.task,
-                              start_pool=args.start_pool)
+                              start_pool=args.start_pool, guards_of=args.guards_of)
     for k, v in res.items():
         if k in ("per_object", "provenance"):  # per object below; provenance in --json
             continue

@@ -51,7 +51,8 @@ def _trim_eval(d: Optional[dict[str, Any]]) -> Optional[dict[str, Any]]:
     if d is None:
         return None
     keep = {k: d[k] for k in ("episodes", "seed", "success_rate", "mean_steps", "rates", "per_object", "end_states",
-                              "wall_s", "perturb", "options", "checkpoint", "placed_without_eq21") if k in d}
+                              "wall_s", "perturb", "options", "checkpoint", "placed_without_eq21",
+                              "scripted_finish_rate", "guards_of") if k in d}
     keep["failures"] = len(d.get("failures", []))
     return keep
 
@@ -151,6 +152,7 @@ def collect(out: Path, budget: dict[str, Any]) -> dict[str, Any]:
             continue
         trials[d.name[5:]] = {
             "table1_reach": _trim_eval(_read(d / "table1_reach.json")),
+            "table1_reach_option": _trim_eval(_read(d / "table1_reach_option.json")),
             "table2_fixed": _trim_eval(_read(d / "table2_fixed.json")),
             "learned_nominal": _trim_eval(_read(d / "learned_nominal.json")),
             "learned_drop03": _trim_eval(_read(d / "learned_drop03.json")),
@@ -198,8 +200,8 @@ def _mean_std(xs: Sequence[float]) -> str:
 def _rate(t: Optional[dict[str, Any]], key: str) -> Optional[float]:
     if t is None:
         return None
-    if key == "success_rate":
-        return t.get("success_rate")
+    if key in ("success_rate", "scripted_finish_rate"):  # an `hrl eval-option` table's own keys
+        return t.get(key)
     return (t.get("rates") or {}).get(key)
 
 
@@ -250,7 +252,8 @@ def _object_gap(trials: dict[str, Any], ks: list[str]) -> Optional[float]:
 LEARNED_ROWS: dict[str, str] = {"learned_nominal": "nominal", "learned_drop03": "drop:0.3"}
 
 #: A trial's own stages (the shared recovery reach runs once for all trials and is not counted).
-_TRIAL_STAGE_NAMES = ("reach", "table1_reach", "place", "table2_fixed", "manager", "learned_nominal", "learned_drop03")
+_TRIAL_STAGE_NAMES = ("reach", "table1_reach", "table1_reach_option", "place", "table2_fixed", "manager",
+                      "learned_nominal", "learned_drop03")
 
 
 def _trial_minutes(stages: dict[str, Any]) -> Optional[float]:
@@ -282,20 +285,25 @@ def render(res: dict[str, Any], fig_dir: Optional[Path] = None, fig_rel: str = "
           ""]
     # Table 1
     L += ["## Table 1: reach (Eq. 20)", "",
-          "The trained reach policy alone, from home (`hrl eval-option reach`). Inside the pipeline (Table 2's reach "
-          "column) a reach that stalls is finished by the scripted reach (`Task.stall_guard`).", "",
-          "| trial | episodes | Eq. 20 | " + " | ".join(OBJECTS) + " | paper |",
-          "|---|---|---|" + "---|" * len(OBJECTS) + "---|"]
-    r1 = []
+          "The trained reach policy alone, from home (`hrl eval-option reach`), per object. *The option* is the same "
+          "episodes with the reach as pick_place runs it (`hrl eval-option reach --guards-of pick_place`): a reach that "
+          "stalls is finished by the scripted reach (`Task.stall_guard`); *scripted finish* is how often.", "",
+          "| trial | episodes | Eq. 20, the policy alone | " + " | ".join(OBJECTS)
+          + " | Eq. 20, the option | scripted finish | paper |",
+          "|---|---|---|" + "---|" * len(OBJECTS) + "---|---|---|"]
+    r1, r1o, r1s = [], [], []
     for i, k in enumerate(ks):
-        t = trials[k]["table1_reach"]
+        t, to = trials[k]["table1_reach"], trials[k].get("table1_reach_option")
         r1.append(_rate(t, "success_rate"))
+        r1o.append(_rate(to, "success_rate"))
+        r1s.append(_rate(to, "scripted_finish_rate"))
         paper = PAPER["table1"][int(k)] if int(k) < len(PAPER["table1"]) else None
         L.append(f"| {k} | {t['episodes'] if t else '—'} | {_pct(r1[-1])} | "
-                 + " | ".join(_pct(_obj_rate(t, o, "success_rate")) for o in OBJECTS) + f" | {_pct(paper)} |")
+                 + " | ".join(_pct(_obj_rate(t, o, "success_rate")) for o in OBJECTS)
+                 + f" | {_pct(r1o[-1])} | {_pct(r1s[-1])} | {_pct(paper)} |")
     L += [f"| mean ± sd | | {_mean_std(r1)} | " + " | ".join(
         _mean_std([_obj_rate(trials[k]['table1_reach'], o, 'success_rate') for k in ks]) for o in OBJECTS)
-        + f" | {_mean_std(PAPER['table1'])} |", ""]
+        + f" | {_mean_std(r1o)} | {_mean_std(r1s)} | {_mean_std(PAPER['table1'])} |", ""]
     # Table 2
     old = [k for k in ks for row in ("table2_fixed", "learned_nominal", "learned_drop03")
            if trials[k][row] is not None and not _strict_measured(trials[k][row])]
@@ -378,6 +386,7 @@ def render(res: dict[str, Any], fig_dir: Optional[Path] = None, fig_rel: str = "
     (fb, fb_n), (lw, lw_n), (dw, dw_n) = worst_of_measured(fixed_bin), worst_of_measured(learned), worst_of_measured(drop)
     (ew, ew_n) = worst_of_measured(fixed_eq21)
     (rw, rw_n) = worst_of_measured(r1)
+    (ow, ow_n) = worst_of_measured(r1o)
     (pw, pw_n) = worst_of_measured(fixed_reach)
     eq21_known = [x for x in fixed_eq21 if x is not None]
     eq21_mean = float(np.mean(eq21_known)) if eq21_known and len(eq21_known) == len(ks) else None
@@ -391,6 +400,8 @@ def render(res: dict[str, Any], fig_dir: Optional[Path] = None, fig_rel: str = "
     L += ["## Targets", "", "| target | measured | |", "|---|---|---|",
           f"| reach Eq. 20 >= 99.0% in every trial: the policy alone (Table 1) | worst {_pct(rw)}{rw_n} | "
           f"{_met(rw, TARGETS['reach_min'])} |",
+          f"| reach Eq. 20 >= 99.0% in every trial: the option, with the scripted finish, on Table 1's episodes | worst "
+          f"{_pct(ow)}{ow_n} | {_met(ow, TARGETS['reach_min'])} |",
           f"| reach Eq. 20 >= 99.0% in every trial: in the pipeline, with the scripted finish (Table 2) | worst "
           f"{_pct(pw)}{pw_n} | {_met(pw, TARGETS['reach_min'])} |",
           f"| fixed manager Eq. 21 >= 95% in every trial | worst {_pct(ew)}{ew_n} | {_met(ew, TARGETS['fixed_eq21_min'])} |",

@@ -22,7 +22,7 @@ from hrl.errors import UserError
 from hrl.seeds import table_seed
 
 #: Stage names in run order; "shared" stages run once, over trial 0's options.
-TRIAL_STAGES = ("reach", "table1_reach", "place", "table2_fixed")
+TRIAL_STAGES = ("reach", "table1_reach", "table1_reach_option", "place", "table2_fixed")
 SHARED_STAGES = ("recovery",)
 LEARNED_STAGES = ("manager", "learned_nominal", "learned_drop03")
 #: The manager stage's artifact: the run's best checkpoint on validation seeds, copied once the training ends.
@@ -195,6 +195,11 @@ class Plan:
              lambda: _table(t.table("table1_reach"), lambda: api.evaluate_option(
                  "reach", str(t.reach_policy), b.episodes_reach, table_seed(t.k, "table1_reach"),
                  num_envs=b.eval_envs))),
+            # the same episodes again, with the reach as pick_place runs it: a stalled reach finished by the scripted one
+            ("table1_reach_option", t.table("table1_reach_option"),
+             lambda: _table(t.table("table1_reach_option"), lambda: api.evaluate_option(
+                 "reach", str(t.reach_policy), b.episodes_reach, table_seed(t.k, "table1_reach"),
+                 num_envs=b.eval_envs, guards_of="pick_place"))),
             ("place", t.place_policy,
              lambda: train_stage("place", "default", t.k, t.place_run, b, "place",
                                  reach_checkpoint=str(t.reach_policy))),
