@@ -23,6 +23,10 @@ from hrl.errors import UserError
 
 #: Seconds between checks that the workers are still alive while waiting for a result.
 POLL_S: float = 1.0
+#: Added to the error when a worker dies before any result: the usual cause in a user's script.
+_MAIN_GUARD_HINT: str = (" If this was called from a script, put the call under `if __name__ == \"__main__\":`: each "
+                         "worker is a spawned process that imports the script again, and without the guard the script "
+                         "starts its own workers there, which Python refuses (see the worker's traceback above)")
 
 
 class Job(Protocol):
@@ -112,7 +116,7 @@ def map_in_workers(make: Callable[[], Job], n_items: int, workers: int,
                 if dead:
                     raise RuntimeError(f"a worker process died (exit code {dead[0].exitcode}) with {n_items - done} "
                                        "jobs left; rerun with fewer workers, or with one to see the error in "
-                                       "this process") from None
+                                       f"this process.{_MAIN_GUARD_HINT if done == 0 else ''}") from None
                 if all(p.exitcode == 0 for p in procs):
                     raise RuntimeError(f"the workers exited with {n_items - done} jobs left")
                 continue

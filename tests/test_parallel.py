@@ -138,3 +138,19 @@ def test_train_manager_with_workers_gives_the_same_manager(tmp_path):
     assert weights[0].keys() == weights[1].keys()
     assert all(torch.equal(weights[0][k], weights[1][k]) for k in weights[0])
     assert history[0] == history[1] and len(history[0]) == 2
+
+
+def test_a_script_without_the_main_guard_is_told_what_to_do(tmp_path):
+    """A script that starts workers at its top level, with no `if __name__ == "__main__":`: each spawned worker imports
+    it again and Python refuses the nested start; the error the script gets says to add the guard."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    script = tmp_path / "no_guard.py"
+    script.write_text("import sys\nsys.path.insert(0, %r)\nfrom tests.test_parallel import Square\n"
+                      "from hrl.parallel import map_in_workers\nprint(map_in_workers(Square, 4, 2))\n" % str(root))
+    proc = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert proc.returncode != 0
+    assert "a worker process died" in proc.stderr and 'if __name__ == "__main__":' in proc.stderr
