@@ -80,6 +80,8 @@ def beyond_paper(train: Mapping[str, Any], sac: Mapping[str, Any]) -> list[str]:
         out.append(f"{train['demo_steps']} scripted demonstration steps (noise {train.get('demo_noise', 0):g})")
     if sac.get("bc_weight"):
         out.append(f"behaviour cloning on the demonstrations (weight {sac['bc_weight']:g})")
+    if train.get("expert_labels"):
+        out.append("every visited state labelled with the scripted reach's action for it (DAgger)")
     if train.get("after_drop"):
         out.append(f"{train['after_drop']:.0%} of episodes start after a drop")
     if train.get("replay_failed"):

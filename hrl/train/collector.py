@@ -24,7 +24,7 @@ import os
 import queue as queue_mod
 import traceback
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Optional
 
 import numpy as np
 
@@ -57,6 +57,8 @@ class Chunk:
     version: int = -1
     replays: int = 0
     """Episodes started in this chunk that restart an earlier failed one (`TrainConfig.replay_failed`)."""
+    labels: Optional[np.ndarray] = None
+    """(n, act_dim): the scripted reach's action at each obs (`TrainConfig.expert_labels`), else None."""
 
     def __len__(self) -> int:
         return len(self.rewards)
@@ -134,6 +136,7 @@ def _collect_loop(cfg: Any, sac: Any, dims: tuple[int, int], start: tuple[int, i
     step, episode = start
     rng = np.random.default_rng([cfg.seed, 5, step])
     env = make_option_vec(cfg, 1)
+    label = expert_labeller(cfg, env)
     try:
         obs, _ = env.reset(seed=episode_seed(cfg, episode))
         have, ret, length = -1, 0.0, 0
@@ -145,6 +148,7 @@ def _collect_loop(cfg: Any, sac: Any, dims: tuple[int, int], start: tuple[int, i
                 return
             n = min(sac.update_every - step % sac.update_every, cfg.steps - step)
             rows: list[tuple] = []
+            labels: list[np.ndarray] = []
             ends: list[tuple[bool, float, int]] = []
             replays = 0
             if step + n > sac.learning_starts or cfg.init_from:
@@ -156,6 +160,8 @@ def _collect_loop(cfg: Any, sac: Any, dims: tuple[int, int], start: tuple[int, i
                     with torch.inference_mode():
                         x = torch.as_tensor(obs, dtype=torch.float32)
                         a = actor.sample_action(rms(x) if sac.normalize_obs else x, gen).numpy()
+                if label is not None:  # the state the sim is in, before the step
+                    labels.append(label())
                 next_obs, r, term, trunc, info = env.step(a)
                 r = r + cfg.success_bonus * term
                 real_next = next_obs.copy()
@@ -170,9 +176,21 @@ def _collect_loop(cfg: Any, sac: Any, dims: tuple[int, int], start: tuple[int, i
                 obs, step = next_obs, step + 1
             o, a_, r_, nx, te, tr = zip(*rows)
             out.put(("chunk", Chunk(np.stack(o), np.stack(a_), np.asarray(r_), np.stack(nx), np.asarray(te),
-                                    np.asarray(tr), ends, have if step > sac.learning_starts else -1, replays)))
+                                    np.asarray(tr), ends, have if step > sac.learning_starts else -1, replays,
+                                    np.stack(labels) if labels else None)))
     finally:
         env.close()
+
+
+def expert_labeller(cfg: Any, env: Any) -> Optional[Any]:
+    """With `cfg.expert_labels`: a callable giving the scripted reach's action (act_dim,) float32 in [-1, 1] at the
+    state the in-process vector env `env`'s one env is in; else None."""
+    if not cfg.expert_labels:
+        return None
+    from envs.start_states import scripted_reach_action
+
+    inner = env.envs[0].unwrapped
+    return lambda: np.clip(scripted_reach_action(inner), -1.0, 1.0).astype(np.float32)
 
 
 class AsyncCollector:
@@ -225,4 +243,4 @@ class AsyncCollector:
         self.out.cancel_join_thread()
 
 
-__all__ = ("AsyncCollector", "Chunk", "SharedWeights", "AHEAD")
+__all__ = ("AsyncCollector", "Chunk", "SharedWeights", "AHEAD", "expert_labeller")

@@ -97,6 +97,12 @@ class TrainConfig:
     the warm-up is uniform random actions, as in plain SAC. The reward stays the env's."""
     demo_noise: float = 0.3
     """Std of the Gaussian noise added to the scripted actions of the demonstrations (before clipping)."""
+    expert_labels: bool = False
+    """reach only: every state a training episode visits also goes to the demonstrations, labelled with the scripted
+    reach's action there (`envs.start_states.scripted_reach_action`, clipped to [-1, 1]): DAgger's relabelling (Ross
+    et al. 2011), so that the behaviour-cloning term (`SACConfig.bc_weight`, needed) pulls the policy toward the
+    scripted reach on the states its own episodes reach, the stalls among them, not only on the scripted reach's.
+    False: the demonstrations are the noisy scripted episodes alone."""
     num_envs: int = 1
     """Envs stepped together; more than 1 runs them in worker processes (`envs.make_vec`)."""
     env_process: bool = False
@@ -140,6 +146,9 @@ class TrainConfig:
         if self.start_pool is not None and (self.after_drop or self.reach_checkpoint):
             raise UserError("start_pool gives every episode's start: it replaces after_drop and reach_checkpoint "
                             "(the starts they would produce); set those to their defaults")
+        if self.expert_labels and (self.option != "reach" or self.num_envs != 1 or self.env_process):
+            raise UserError("expert_labels labels the reach's states with the scripted reach's action: it needs "
+                            "option reach, num_envs 1 and env_process false")
         if self.collector not in COLLECTORS:
             raise UserError(f"unknown collector {self.collector!r}; choose one of {', '.join(COLLECTORS)}")
         if self.collector == "async" and (self.num_envs != 1 or self.env_process):

@@ -14,12 +14,12 @@ import numpy as np
 
 from envs.layout import ACT_DIM, OBS_DIM
 from hrl.atomic import write_text_atomic
-from hrl.errors import CheckpointError
+from hrl.errors import CheckpointError, UserError
 from hrl.runlock import RunLock, refuse_existing_run
 from hrl.progress import progress
 from hrl.sac import NonFiniteLossError, ReplayBuffer, SACAgent, SACConfig
 from hrl.train import checkpoint as ckpt
-from hrl.train.collector import replayed_starts
+from hrl.train.collector import expert_labeller, replayed_starts
 from hrl.train.config import TrainConfig
 from hrl.train.producers import AfterDrop, ReachThenGrasp
 
@@ -105,8 +105,11 @@ class Trainer:
         obs_dim, act_dim = OBS_DIM, ACT_DIM  # Eq. 9 and Eq. 10-11
         self.agent = SACAgent(obs_dim, act_dim, sac)
         self.buffer = ReplayBuffer(obs_dim, act_dim, sac.buffer_size)
-        #: The demonstrations alone, for the behaviour-cloning term (sac.bc_weight > 0).
-        self.demos = ReplayBuffer(obs_dim, act_dim, max(cfg.demo_steps, 1))
+        #: The demonstrations alone, for the behaviour-cloning term (sac.bc_weight > 0); with cfg.expert_labels also
+        #: every visited state with the scripted reach's action (room for all of them).
+        if cfg.expert_labels and sac.bc_weight <= 0:
+            raise UserError("expert_labels feed the behaviour-cloning term: set sac bc_weight > 0")
+        self.demos = ReplayBuffer(obs_dim, act_dim, max(cfg.demo_steps + (cfg.steps if cfg.expert_labels else 0), 1))
         #: where collected transitions go: the buffer itself, or n-step windows in front of it (`hrl.sac.nstep`)
         self.store: Any = self._stream(cfg.num_envs)
         self.rng = np.random.default_rng(cfg.seed)
@@ -182,7 +185,8 @@ class Trainer:
             raise CheckpointError(f"init_from {path} does not say which option it was trained for")
         self._load_data(Path(path), state, replay=False)
         old = self.demos
-        self.demos = ReplayBuffer(old.obs_dim, old.act_dim, len(old) + max(self.cfg.demo_steps, 1))
+        labels = self.cfg.steps if self.cfg.expert_labels else 0
+        self.demos = ReplayBuffer(old.obs_dim, old.act_dim, len(old) + max(self.cfg.demo_steps + labels, 1))
         n = len(old)
         if n:
             self.demos.add_batch(old.obs[:n], old.actions[:n], old.rewards[:n], old.next_obs[:n],
@@ -262,12 +266,14 @@ class Trainer:
         """Act, step, store, update in one process (the vector env's workers step while the updates run)."""
         cfg, sac, n = self.cfg, self.sac, self.cfg.num_envs
         obs, _ = self.env.reset(seed=episode_seed(cfg, self.episode))
+        label = expert_labeller(cfg, self.env)
         ep_ret, ep_len = np.zeros(n), np.zeros(n, dtype=int)
         while self.step < cfg.steps:
             if self.step < sac.learning_starts and not cfg.init_from:  # a fine-tune warms up with its own policy
                 actions = self.agent.random_act(n, self.rng)
             else:
                 actions = self.agent.act(obs)
+            labels = label()[None] if label is not None else None  # at the state before the step
             # the workers step while this process runs the updates due (overlap); the updates
             # see the transitions up to the previous step
             self.env.step_async(actions)
@@ -280,6 +286,8 @@ class Trainer:
             if done.any():
                 real_next[done] = np.stack(info["final_obs"][done])
             self.store.add_batch(obs, actions, reward, real_next, terminated, truncated)
+            if labels is not None:
+                self.demos.add_batch(obs, labels, reward, real_next, terminated, truncated)
             self.agent.update_obs_stats(obs)
             ep_ret += reward
             ep_len += 1
@@ -312,6 +320,9 @@ class Trainer:
                     for row in zip(chunk.obs, chunk.actions, chunk.rewards, chunk.next_obs, chunk.terminated,
                                    chunk.truncated):
                         self.store.add(*row)
+                if chunk.labels is not None:
+                    self.demos.add_batch(chunk.obs, chunk.labels, chunk.rewards, chunk.next_obs, chunk.terminated,
+                                         chunk.truncated)
                 self.agent.update_obs_stats(chunk.obs)
                 prev, self.step = self.step, self.step + len(chunk)
                 for success, ret, length in chunk.ends:
