@@ -16,7 +16,7 @@ from __future__ import annotations
 import json
 import re
 from pathlib import Path
-from typing import Any, Callable, Optional
+from typing import Any, Callable
 
 from hrl.atomic import write_text_atomic
 from hrl.train import checkpoint as ckpt
@@ -93,7 +93,7 @@ def select_policy(run_dir: str | Path, cfg: TrainConfig, workers: int = 1,
     return record
 
 
-def _export(snapshot: Path, dst: Path) -> Optional[Path]:
+def _export(snapshot: Path, dst: Path) -> Path:
     """Copy a snapshot (a policy export already) to `dst` through `ckpt.save` (atomic), naming its source."""
     state = ckpt.load(snapshot)
     state["source"] = f"snapshots/{snapshot.name} ({SELECTION_FILE})"
