@@ -21,13 +21,13 @@ EVAL_SEED_OFFSET = 10**9
 class Tally:
     """Outcomes of evaluation episodes, overall and per object; `result` gives the documented JSON keys."""
 
-    def __init__(self, option: str) -> None:
+    def __init__(self, option: str, guarded: bool = False) -> None:
         self.option = option
         #: object, success, steps, dropped, placed, knocked, scripted (a guard handed the option to its scripted
         #: controller: `guards_of`)
         self.rows: list[tuple[str, bool, int, bool, bool, bool, bool]] = []
         #: the evaluation ran the option with a task's guards: the results count the scripted finishes
-        self.guarded = False
+        self.guarded = guarded
         #: Episodes that failed (reach: not Eq. 20; place: not placed), with their reset seeds, so that
         #: one can be replayed alone: `--seed <seed - EVAL_SEED_OFFSET> --episodes 1 --log-mcap DIR`.
         self.failures: list[dict[str, Any]] = []
@@ -186,8 +186,7 @@ def evaluate_checkpoint(option: str, checkpoint: Optional[str | Path], episodes:
         from envs.tasks import get_task
 
         get_task(guards_of)  # an unknown task fails here, naming the registered ones
-    tally = Tally(option)
-    tally.guarded = guards_of is not None
+    tally = Tally(option, guarded=guards_of is not None)
     n = min(num_envs, episodes)
     t0 = time.perf_counter()
     with progress(total=episodes, desc=f"eval {option}" + (f" x{n}" if n > 1 else ""), unit="ep") as bar:

@@ -67,7 +67,7 @@ def select_policy(run_dir: str | Path, cfg: TrainConfig, workers: int = 1,
     from hrl.errors import UserError
 
     run_dir = Path(run_dir)
-    snaps = snapshots(run_dir, cfg.select_from)
+    snaps = dict(snapshots(run_dir, cfg.select_from))  # step -> path
     if not snaps:
         raise UserError(f"{run_dir} has no snapshot at or after step {cfg.select_from} to choose from: train with "
                         f"snapshot_every > 0 (every {cfg.snapshot_every or 'N'} steps) up to at least select_from")
@@ -78,17 +78,17 @@ def select_policy(run_dir: str | Path, cfg: TrainConfig, workers: int = 1,
     if path.is_file():
         old = json.loads(path.read_text())
         if old.get("settings") == settings:  # the same selection, resumed: keep the scores it has
-            record["scores"] = {k: v for k, v in old.get("scores", {}).items()}
-    for step, snap in snaps:
+            record["scores"] = dict(old.get("scores", {}))
+    for step, snap in snaps.items():
         if str(step) in record["scores"]:
             continue
         record["scores"][str(step)] = scorer(cfg.option, snap, cfg.select_episodes, cfg.select_seed, cfg, workers)
         write_text_atomic(path, json.dumps(record, indent=2) + "\n")
-    scores = {int(k): v for k, v in record["scores"].items() if int(k) in dict(snaps)}
+    scores = {int(k): v for k, v in record["scores"].items() if int(k) in snaps}
     best = choose(scores)
     record["chosen_step"] = best
     record["chosen_score"] = scores[best]
-    _export(dict(snaps)[best], run_dir / "policy.pt")
+    _export(snaps[best], run_dir / "policy.pt")
     write_text_atomic(path, json.dumps(record, indent=2) + "\n")
     return record
 
