@@ -137,7 +137,8 @@ def bench_sim(steps: int = 1500, vec_sizes: tuple[int, ...] = (1, 2, 4), seed: i
 #: weights)). "recipe" is an earlier reach recipe (reach_yaw_bc.json, in git history): batch 256, 2 updates every
 #: 4 env steps. "utd025" keeps the batch and halves the update frequency (1 update every 4 steps). "reach" is the
 #: packaged reach recipe's SAC settings (`hrl/recipes/reach.json`: UTD 0.25, 2 threads, the behaviour-cloning
-#: term on 500 demonstration steps, collected before the clock starts).
+#: term on 500 demonstration steps, collected before the clock starts); "_bf16" runs its update's products in bfloat16,
+#: "_b128" samples batches of 128 instead of the recipe's 256.
 TRAIN_VARIANTS: dict[str, tuple[dict[str, Any], int, str]] = {
     "recipe": ({"updates_per_step": 0.5, "update_every": 2}, 1, "serial"),
     "recipe_2threads": ({"updates_per_step": 0.5, "update_every": 2}, 2, "serial"),
@@ -149,10 +150,12 @@ TRAIN_VARIANTS: dict[str, tuple[dict[str, Any], int, str]] = {
     "reach": ({"recipe": "reach"}, 2, "serial"),
     "reach_async": ({"recipe": "reach"}, 1, "async"),
     "reach_async_bf16": ({"recipe": "reach", "update_dtype": "bfloat16"}, 1, "async"),
+    "reach_async_b128": ({"recipe": "reach", "batch_size": 128}, 1, "async"),
     # place: the packaged place recipe from the shipped reach's states and the braked grasp (Algorithm 1)
     "place": ({"recipe": "place"}, 2, "serial"),
     "place_async": ({"recipe": "place"}, 1, "async"),
     "place_async_bf16": ({"recipe": "place", "update_dtype": "bfloat16"}, 1, "async"),
+    "place_async_b128": ({"recipe": "place", "batch_size": 128}, 1, "async"),
 }
 
 

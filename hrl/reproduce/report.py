@@ -370,8 +370,9 @@ def render(res: dict[str, Any], fig_dir: Optional[Path] = None, fig_rel: str = "
     fixed_eq21 = [_rate(trials[k]["table2_fixed"], "place_eq21") for k in ks]
     fixed_bin = [_strict(trials[k]["table2_fixed"]) for k in ks]
     learned = [_strict(trials[k]["learned_nominal"]) for k in ks]
-    fixed_reach = [_rate(trials[k]["table2_fixed"], "reach_eq20") if _rate(trials[k]["table2_fixed"], "reach_scripted")
-                   is not None else None for k in ks]
+    # Table 2's reach column counts as the option's only where the table says how often the scripted reach finished
+    fixed_reach = [_rate(t2, "reach_eq20") if _rate(t2, "reach_scripted") is not None else None
+                   for t2 in (trials[k]["table2_fixed"] for k in ks)]
 
     def worst(xs: list) -> Optional[float]:
         xs = [x for x in xs if x is not None]
