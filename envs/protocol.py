@@ -87,6 +87,9 @@ class OptionEnv(Protocol):
     def object_state(self) -> str:
         """Where the selected object lies: placed, upright, toppled, floor or moving."""
 
+    def object_tilt(self, name: str | None = None) -> float:
+        """Degrees between an object's (default: the selected one's) z axis and the world's vertical (0 upright)."""
+
     def grasp_yaw(self) -> float:
         """The world yaw (rad) the fingers' closing axis should have for the grasp."""
 

@@ -88,11 +88,12 @@ class ReachOption(_PolicyOption):
         return front
 
     def guards(self, task: Any) -> Optional[Policy]:
-        """In a task with `stall_guard`, alone or among others: the scripted reach finishing a reach that has stalled
-        (`options.policies.StallGuard`), around what `among_others` puts in front."""
+        """In a task with `stall_guard`, alone or among others: the scripted reach finishing a reach that has stalled,
+        or with `tip_guard` one that tips its object (`options.policies.StallGuard`), around what `among_others` puts
+        in front."""
         front = super().guards(task)
         stall = getattr(task, "stall_guard", None)
-        return front if stall is None else StallGuard(front or self.policy, stall)
+        return front if stall is None else StallGuard(front or self.policy, stall, tip=getattr(task, "tip_guard", None))
 
     def termination(self, obs: np.ndarray, info: Mapping[str, Any]) -> Optional[Reason]:
         return Reason.SUCCESS if reach_done(obs[P_EE], obs[P_PICK]) else None  # Eq. 20

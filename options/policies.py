@@ -143,23 +143,32 @@ class StallGuard(ScriptedFinish):
     on a cereal box's top, turned 20-60 degrees from the grasp yaw, 2-3 cm above P_pick, until the option's 300 steps
     run out (docs/EXPERIMENTS.md, "A scripted finish for a stalled reach"). The scripted reach rises to its hover
     height when it is off P_pick, turns to the grasp yaw and comes down.
+
+    With `tip` (degrees; the task's `tip_guard`) a reach also hands over at once when the object it reaches for has
+    tilted by more than `tip` since the option started. The rest of the failures were cereal boxes pushed over: the
+    hand 2-3 cm from P_pick, pressing on the box and tilting it by about half a degree a step until it fell
+    (docs/EXPERIMENTS.md, "A scripted finish for a reach that tips the box").
     """
 
     #: The Eq. 9 slice of the option's goal, and its success test on (P_ee, goal): P_pick and Eq. 20 for reach.
     goal: slice = P_PICK
     done: Callable[[np.ndarray, np.ndarray], bool] = staticmethod(reach_done)
 
-    def __init__(self, policy: Policy, limits: StallLimits, scripted: Optional[Scripted] = None) -> None:
-        """`limits`: the task's `stall_guard` (window and after in steps, progress in m)."""
+    def __init__(self, policy: Policy, limits: StallLimits, scripted: Optional[Scripted] = None,
+                 tip: Optional[float] = None) -> None:
+        """`limits`: the task's `stall_guard` (window and after in steps, progress in m); `tip`: its `tip_guard`
+        (degrees) or None."""
         super().__init__(policy, scripted)
-        self.limits = limits
+        self.limits, self.tip = limits, tip
         self._t = 0
         self._dist: deque[float] = deque(maxlen=limits.window + 1)
+        self._tilt0 = 0.0
 
     def bind(self, env: Any) -> None:
         super().bind(env)
         self._t = 0
         self._dist.clear()
+        self._tilt0 = env.object_tilt() if self.tip is not None else 0.0
 
     def stalled(self, obs: np.ndarray) -> bool:
         """Record this step's distance to the goal (m) and say whether the option has stalled (see the class)."""
@@ -169,8 +178,13 @@ class StallGuard(ScriptedFinish):
         return (self._t > lim.after and len(self._dist) > lim.window
                 and self._dist[0] - self._dist[-1] < lim.progress and not self.done(obs[P_EE], obs[self.goal]))
 
+    def tipping(self) -> bool:
+        """Whether the object reached for has tilted by more than `tip` degrees since the option started."""
+        return self.tip is not None and self.env.object_tilt() - self._tilt0 > self.tip
+
     def tripped(self, obs: np.ndarray) -> bool:
-        return self.stalled(obs)
+        stalled = self.stalled(obs)  # every step: it records the distance the stall test looks back on
+        return stalled or self.tipping()
 
 
 class PlaceStallGuard(StallGuard):

@@ -2,7 +2,8 @@
 
 `pick_place` with its `place_stall_guard` replaced by the limits given (`envs.tasks.StallLimits`: after `--after`
 steps, short of Eq. 21, the hand no nearer P_place by `--progress` m than `--window` steps before, the scripted place
-finishes; `--window 0` runs no place guard), over a trial's reach and place, in `--workers` processes.
+finishes; `--window 0` runs no place guard), and its reach's `tip_guard` by `--tip` (degrees; 0: none), over a trial's
+reach and place, in `--workers` processes.
 Prints the placed rate (strict), Eq. 21's, the share of places handed over and the failures' option sequences;
 `--json` writes `hrl run`'s summary.
 
@@ -31,17 +32,20 @@ def _add_limit_args(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--window", type=int, default=30, help="steps over which progress is measured (0: no guard)")
     ap.add_argument("--progress", type=float, default=0.005, help="least progress (m) over the window")
     ap.add_argument("--after", type=int, default=100, help="steps before a place may be handed over")
+    ap.add_argument("--tip", type=float, default=get_task("pick_place").tip_guard or 0.0,
+                    help="the reach's tip guard, degrees (0: none; default pick_place's)")
 
 
-def _limits(argv: list[str]) -> StallLimits | None:
+def _limits(argv: list[str]) -> tuple[StallLimits | None, float | None]:
     ap = argparse.ArgumentParser(add_help=False)
     _add_limit_args(ap)
     a, _ = ap.parse_known_args(argv)
-    return None if a.window == 0 else StallLimits(a.window, a.progress, a.after)
+    return None if a.window == 0 else StallLimits(a.window, a.progress, a.after), (a.tip or None)
 
 
 if VARIANT not in TASKS:  # module level: spawn workers re-run it with the parent's argv
-    register_task(dataclasses.replace(get_task("pick_place"), name=VARIANT, place_stall_guard=_limits(sys.argv[1:])))
+    _place, _tip = _limits(sys.argv[1:])
+    register_task(dataclasses.replace(get_task("pick_place"), name=VARIANT, place_stall_guard=_place, tip_guard=_tip))
 
 
 def main() -> int:
@@ -66,10 +70,11 @@ def main() -> int:
                   perturb=a.perturb, workers=a.workers)
     limits = get_task(VARIANT).place_stall_guard  # as registered from these arguments
     res["place_stall_guard"] = None if limits is None else dataclasses.asdict(limits)
+    res["tip_guard"] = get_task(VARIANT).tip_guard
     if a.json:
         write_text_atomic(a.json, json.dumps(res, indent=1) + "\n")
     r = res["rates"]
-    print(f"guard {res['place_stall_guard']}: placed {r['object_placed']:.3f}, Eq. 21 {r['place_eq21']:.3f}, "
+    print(f"guard {res['place_stall_guard']}, tip {res['tip_guard']}: placed {r['object_placed']:.3f}, Eq. 21 {r['place_eq21']:.3f}, "
           f"scripted place {r['place_scripted']:.3f}, scripted reach {r['reach_scripted']:.3f}")
     for f in res["failures"]:
         print(f"  {f['seed']} {f['object']} {f['end_state']}: {' '.join(f['options'])}")

@@ -151,3 +151,82 @@ def test_eval_option_with_the_guards_of_pick_place_counts_the_scripted_finishes(
     # a task without guards runs the policy alone
     plain = api.evaluate_option("reach", str(path), 1, 7, guards_of="pick_place_sac")
     assert plain["success_rate"] == 0.0 and plain["scripted_finish_rate"] == 0.0
+
+
+def _tilt_object(env, degrees: float) -> None:
+    """Turn the selected object's free joint by `degrees` about the world x axis from upright (its yaw kept), in
+    MuJoCo's qpos, and recompute the kinematics: a tilt set by hand."""
+    import mujoco
+
+    u = env.unwrapped
+    body = u._object_body(u.object_index(u.object_name))
+    adr = u.model.jnt_qposadr[u.model.body_jntadr[body]]
+    q = u.data.qpos[adr + 3:adr + 7].copy()  # (w, x, y, z), upright: a pure yaw
+    half = np.radians(degrees) / 2
+    tilt = np.array([np.cos(half), np.sin(half), 0.0, 0.0])
+    out = np.zeros(4)
+    mujoco.mju_mulQuat(out, tilt, q)  # world-frame tilt after the yaw
+    u.data.qpos[adr + 3:adr + 7] = out
+    mujoco.mj_forward(u.model, u.data)
+
+
+def test_object_tilt_reads_a_tilt_set_by_hand() -> None:
+    env = envs.make("pick_place", seed=0, object="cereal")
+    env.reset(seed=6)
+    assert env.unwrapped.object_tilt() < 0.5  # objects start upright, turned about z only
+    _tilt_object(env, 10.0)
+    assert abs(env.unwrapped.object_tilt() - 10.0) < 1e-6
+
+
+def test_a_reach_that_tips_its_object_is_handed_over_at_once() -> None:
+    """A reach policy that keeps the hand still for 19 steps; then the cereal box is tipped by 7 degrees (set by hand,
+    as a push would): behind pick_place's guards the next call hands over, long before the stall limit (step 101).
+    Tipped by 3 degrees, or with no tip limit, it is not."""
+    tip = get_task("pick_place").tip_guard
+    assert tip is not None and 3.0 < tip < 7.0
+    lim = get_task("pick_place").stall_guard
+
+    def after_19_steps(tip_limit):
+        env = envs.make("pick_place", seed=0, object="cereal")
+        env.reset(seed=6)
+        guard = StallGuard(_still, lim, tip=tip_limit)
+        guard.bind(env.unwrapped)
+        obs = env.unwrapped.last_obs
+        for _ in range(19):
+            obs = env.step(guard(obs))[0]
+        assert not guard.handed
+        return env, guard, obs
+
+    for by, handed in ((7.0, True), (3.0, False)):
+        env, guard, obs = after_19_steps(tip)
+        _tilt_object(env, by)
+        guard(obs)
+        assert guard.handed is handed and guard.handed_at == (20 if handed else 0), (by, guard.handed_at)
+    env, guard, obs = after_19_steps(None)  # no tip limit: only the stall hands over
+    _tilt_object(env, 7.0)
+    guard(obs)
+    assert not guard.handed
+
+
+def test_the_tip_is_counted_from_the_options_start() -> None:
+    """An object already leaning when the reach starts (a re-reach after a drop) does not trip the guard by itself."""
+    env = envs.make("pick_place", seed=0, object="cereal")
+    env.reset(seed=6)
+    _tilt_object(env, 20.0)
+    guard = StallGuard(_still, get_task("pick_place").stall_guard, tip=get_task("pick_place").tip_guard)
+    guard.bind(env.unwrapped)
+    assert not guard.tipping()
+    _tilt_object(env, 0.0)  # back upright: the tilt fell, it did not grow
+    assert not guard.tipping()
+
+
+def test_tip_guard_needs_a_stall_guard_and_a_positive_angle() -> None:
+    import dataclasses
+
+    import pytest
+
+    task = get_task("pick_place")
+    with pytest.raises(ValueError, match="tip_guard"):
+        dataclasses.replace(task, stall_guard=None)
+    with pytest.raises(ValueError, match="tip_guard"):
+        dataclasses.replace(task, tip_guard=0.0)

@@ -139,6 +139,7 @@ class Task:
         wide_turn: among several objects, the turn past which reach runs scripted (rad; see the field).
         descent_guard: among several objects, where reach hands over to the scripted reach (see the field).
         stall_guard: when a reach whose policy has stalled hands over to the scripted reach (see the field).
+        tip_guard: with stall_guard, the tilt (degrees) past which a reach tipping its object hands over (see the field).
         place_stall_guard: when a place whose policy has stalled hands over to the scripted place (see the field).
         shipped: the trained option policies `hrl run --task` uses by default, as option -> file in hrl/assets (None
             for an option: its scripted controller); None: the PickPlace family's (`hrl.defaults.SHIPPED`).
@@ -175,6 +176,10 @@ class Task:
     stall_guard: Optional[StallLimits] = None
     """A reach whose policy has stalled short of Eq. 20 (`StallLimits`) is finished by the scripted reach
     (`options.policies.StallGuard`), in any task; None: the policy reaches to the end of the option's budget."""
+    tip_guard: Optional[float] = None
+    """deg: with `stall_guard`, a reach that has tipped the object it reaches for by more than this since the option
+    started (the hand pressing on a box and pushing it over) is finished by the scripted reach at once, before it
+    topples (`options.policies.StallGuard`); None: only a stall hands over."""
     place_stall_guard: Optional[StallLimits] = None
     """A place whose policy has stalled short of Eq. 21 (`StallLimits`, distances to P_place) is finished by the
     scripted place (`options.policies.PlaceStallGuard`), in any task; None: the policy places to the end of the
@@ -191,6 +196,10 @@ class Task:
             if bad or not self.objects or len(set(self.objects)) != len(self.objects):
                 raise ValueError(f"task {self.name!r}: objects must be distinct names from {ALL_OBJECTS}, "
                                  f"got {self.objects}")
+        if self.tip_guard is not None and (self.stall_guard is None or not self.tip_guard > 0):
+            raise ValueError(f"task {self.name!r}: tip_guard must be a positive angle (degrees) and needs a "
+                             f"stall_guard, whose scripted finish it triggers; got tip_guard={self.tip_guard}, "
+                             f"stall_guard={self.stall_guard}")
 
     @property
     def multi_object(self) -> bool:

@@ -32,6 +32,10 @@ SORT_DESCENT_GUARD: DescentLimits = DescentLimits(height=0.06, lateral=0.015, ya
 #: finished by the scripted reach (`Task.stall_guard`); chosen on validation episodes (reset seeds 1e9 + 0..999):
 #: docs/EXPERIMENTS.md, "A scripted finish for a stalled reach".
 PICK_PLACE_STALL_GUARD: StallLimits = StallLimits(window=30, progress=0.005, after=100)
+#: In pick_place, a reach that has tipped its object by more than 6 degrees is finished by the scripted reach at once
+#: (`Task.tip_guard`); chosen on the same validation episodes: docs/EXPERIMENTS.md, "A scripted finish for a reach
+#: that tips the box".
+PICK_PLACE_TIP_GUARD: float = 6.0
 #: In pick_place, a place that after 50 steps is short of Eq. 21 and no nearer P_place by 5 mm than 30 steps before is
 #: finished by the scripted place (`Task.place_stall_guard`); chosen on validation episodes (`hrl run` seeds
 #: 20000-20999 of each trial's options): docs/EXPERIMENTS.md, "A scripted finish for a stalled place".
@@ -51,11 +55,11 @@ def sort_task(objects: tuple[str, ...] = ALL_OBJECTS) -> Task:
 
 
 register_task(Task("pick_place", None, "home", goal_pick_then_place, on_info("object_placed"), selected_placed,
-                   PICK_PLACE_HORIZON, stall_guard=PICK_PLACE_STALL_GUARD,
+                   PICK_PLACE_HORIZON, stall_guard=PICK_PLACE_STALL_GUARD, tip_guard=PICK_PLACE_TIP_GUARD,
                    place_stall_guard=PICK_PLACE_PLACE_STALL_GUARD,
                    description="reach, grasp, place and release one object; terminates when it is placed (in its "
-                               "quarter, out of the hand, at rest); a reach or a place that stalls is finished by its "
-                               "scripted controller"))
+                               "quarter, out of the hand, at rest); a reach or a place that stalls, or a reach that "
+                               "tips its object, is finished by its scripted controller"))
 register_task(Task("pick_place_sac", None, "home", goal_pick_then_place, on_info("object_placed"), selected_placed,
                    PICK_PLACE_HORIZON,
                    description="pick_place with the trained reach and place to the end of every run, as the paper "
