@@ -10,7 +10,10 @@ History: first recorded before options and tasks moved into registries (issue 17
 re-recorded once for the strict "placed" criterion (issue 22): the random-action reach and place episodes kept
 their fingerprints, and every pick_place episode changed, since release now runs until the object is out of the
 hand and at rest (release 1-9 steps before, 11-12 after) and the retry manager's re-reach after a drop into the
-bin runs until the object settles.
+bin runs until the object settles. Re-recorded for the reach's tip guard (issue 23, `Task.tip_guard`): of the 11
+episodes only pick_place seed 36 changed. Its re-reach after a place that failed (the box tipped more than 6 degrees
+while it settled) is now finished by the scripted reach, in 50 steps instead of the policy's 28; the episode is
+placed either way.
 
 The random-action episodes are pure MuJoCo and match bit for bit on every machine measured. The pick_place
 episodes run the shipped torch policies, whose float32 arithmetic differs in the last bits between CPUs (an AMD
