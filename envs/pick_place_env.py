@@ -300,14 +300,17 @@ class PickPlaceEnv(gym.Env):
         return {o: bool(rs._check_grasp(gripper=g, object_geoms=self._object_model(self.object_index(o))))
                 for o in self.objects}
 
+    def _object_up(self, name: str) -> float:
+        """The world z of object `name`'s z axis: the cosine of its tilt (1 upright)."""
+        return float(self.data.xmat[self._object_body(self.object_index(name))][8])
+
     def object_ups(self) -> np.ndarray:
         """(N,) the world z of each object's z axis (the cosine of its tilt; 1 upright), in `self.objects` order."""
-        return np.array([self.data.xmat[self._object_body(self.object_index(o))][8] for o in self.objects])
+        return np.array([self._object_up(o) for o in self.objects])
 
     def object_tilt(self, name: Optional[str] = None) -> float:
         """Degrees between object `name`'s (default: the selected one's) z axis and the world's vertical (0 upright)."""
-        up = self.data.xmat[self._object_body(self.object_index(name or self.object_name))][8]
-        return float(np.degrees(np.arccos(np.clip(up, -1.0, 1.0))))
+        return float(np.degrees(np.arccos(np.clip(self._object_up(name or self.object_name), -1.0, 1.0))))
 
     def objects_standing(self) -> np.ndarray:
         """(N,) bool, in `self.objects` order: each object within TOPPLE_DEG of upright (not "toppled", `object_state`)."""

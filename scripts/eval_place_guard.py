@@ -74,8 +74,9 @@ def main() -> int:
     if a.json:
         write_text_atomic(a.json, json.dumps(res, indent=1) + "\n")
     r = res["rates"]
-    print(f"guard {res['place_stall_guard']}, tip {res['tip_guard']}: placed {r['object_placed']:.3f}, Eq. 21 {r['place_eq21']:.3f}, "
-          f"scripted place {r['place_scripted']:.3f}, scripted reach {r['reach_scripted']:.3f}")
+    print(f"guard {res['place_stall_guard']}, tip {res['tip_guard']}: placed {r['object_placed']:.3f}, "
+          f"Eq. 21 {r['place_eq21']:.3f}, scripted place {r['place_scripted']:.3f}, "
+          f"scripted reach {r['reach_scripted']:.3f}")
     for f in res["failures"]:
         print(f"  {f['seed']} {f['object']} {f['end_state']}: {' '.join(f['options'])}")
     return 0

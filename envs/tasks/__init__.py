@@ -139,7 +139,8 @@ class Task:
         wide_turn: among several objects, the turn past which reach runs scripted (rad; see the field).
         descent_guard: among several objects, where reach hands over to the scripted reach (see the field).
         stall_guard: when a reach whose policy has stalled hands over to the scripted reach (see the field).
-        tip_guard: with stall_guard, the tilt (degrees) past which a reach tipping its object hands over (see the field).
+        tip_guard: with stall_guard, the tilt (degrees) past which a reach tipping its object hands over (see the
+            field).
         place_stall_guard: when a place whose policy has stalled hands over to the scripted place (see the field).
         shipped: the trained option policies `hrl run --task` uses by default, as option -> file in hrl/assets (None
             for an option: its scripted controller); None: the PickPlace family's (`hrl.defaults.SHIPPED`).

@@ -109,7 +109,7 @@ class Trainer:
         #: every visited state with the scripted reach's action (room for all of them).
         if cfg.expert_labels and sac.bc_weight <= 0:
             raise UserError("expert_labels feed the behaviour-cloning term: set sac bc_weight > 0")
-        self.demos = ReplayBuffer(obs_dim, act_dim, max(cfg.demo_steps + (cfg.steps if cfg.expert_labels else 0), 1))
+        self.demos = ReplayBuffer(obs_dim, act_dim, self._demo_room())
         #: where collected transitions go: the buffer itself, or n-step windows in front of it (`hrl.sac.nstep`)
         self.store: Any = self._stream(cfg.num_envs)
         self.rng = np.random.default_rng(cfg.seed)
@@ -135,6 +135,11 @@ class Trainer:
         self.writer = SummaryWriter(str(self.run_dir), purge_step=self.step if resume else None)
         if self.step == 0 and cfg.demo_steps > 0:
             self._collect_demos()
+
+    def _demo_room(self) -> int:
+        """Transitions this run adds to the demonstrations: its scripted steps, plus one expert-labelled copy of every
+        training step with `expert_labels` (at least 1, an empty buffer's minimum)."""
+        return max(self.cfg.demo_steps + (self.cfg.steps if self.cfg.expert_labels else 0), 1)
 
     # ------------------------------------------------------------------ checkpoints
     def state(self) -> dict[str, Any]:
@@ -185,8 +190,7 @@ class Trainer:
             raise CheckpointError(f"init_from {path} does not say which option it was trained for")
         self._load_data(Path(path), state, replay=False)
         old = self.demos
-        labels = self.cfg.steps if self.cfg.expert_labels else 0
-        self.demos = ReplayBuffer(old.obs_dim, old.act_dim, len(old) + max(self.cfg.demo_steps + labels, 1))
+        self.demos = ReplayBuffer(old.obs_dim, old.act_dim, len(old) + self._demo_room())
         n = len(old)
         if n:
             self.demos.add_batch(old.obs[:n], old.actions[:n], old.rewards[:n], old.next_obs[:n],
